@@ -1,0 +1,290 @@
+//! The accelerator: an obvhs CWBVH over every primitive, with closest-hit
+//! and any-hit queries whose primitive tests run in `f64`.
+//!
+//! Traversal is single precision (obvhs); boxes are padded so that the f32
+//! rounding of a ray cannot cull a primitive the f64 ray hits. Triangles use
+//! the watertight test of Woop, Benthin and Wald (JCGT 2013), so a ray
+//! through a shared edge or vertex of a closed mesh always hits one of its
+//! triangles; spheres use the numerically careful quadratic of Haines et al.
+//! (Ray Tracing Gems, ch. 7).
+
+use glam::{DVec3, Vec3A};
+use obvhs::aabb::Aabb;
+use obvhs::cwbvh::{builder::build_cwbvh, CwBvh};
+use obvhs::ray::Ray;
+use obvhs::BvhBuildParams;
+
+use crate::geometry::{Geometry, Sphere, Triangle};
+
+/// A primitive of the geometry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Prim {
+    /// Index into `Geometry::triangles`.
+    Triangle(u32),
+    /// Index into `Geometry::spheres`.
+    Sphere(u32),
+}
+
+/// The closest intersection along a ray.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    /// Ray parameter (distance, for a unit direction).
+    pub t: f64,
+    /// What was hit.
+    pub prim: Prim,
+    /// Barycentric weights of the triangle's vertices (zero for spheres).
+    pub bary: [f64; 3],
+}
+
+/// A ray in f64 with its watertight-test setup.
+#[derive(Clone, Copy, Debug)]
+pub struct Ray64 {
+    /// Origin.
+    pub origin: DVec3,
+    /// Direction (unit for primary and shadow rays).
+    pub dir: DVec3,
+    kx: usize,
+    ky: usize,
+    kz: usize,
+    shear: DVec3,
+}
+
+impl Ray64 {
+    /// Prepares the ray (the permutation and shear of Woop et al.).
+    pub fn new(origin: DVec3, dir: DVec3) -> Self {
+        let a = dir.abs();
+        let kz = if a.x > a.y && a.x > a.z {
+            0
+        } else if a.y > a.z {
+            1
+        } else {
+            2
+        };
+        let mut kx = (kz + 1) % 3;
+        let mut ky = (kx + 1) % 3;
+        if dir[kz] < 0.0 {
+            std::mem::swap(&mut kx, &mut ky);
+        }
+        let shear = DVec3::new(dir[kx] / dir[kz], dir[ky] / dir[kz], 1.0 / dir[kz]);
+        Ray64 {
+            origin,
+            dir,
+            kx,
+            ky,
+            kz,
+            shear,
+        }
+    }
+
+    /// Watertight ray/triangle test: `(t, barycentrics)` for `t` in
+    /// (`t_min`, `t_max`). Degenerate triangles never hit.
+    pub fn triangle(&self, tri: &[DVec3; 3], t_min: f64, t_max: f64) -> Option<(f64, [f64; 3])> {
+        let s = self.shear;
+        let rel = tri.map(|p| p - self.origin);
+        let xy = rel.map(|p| (p[self.kx] - s.x * p[self.kz], p[self.ky] - s.y * p[self.kz]));
+        let [(ax, ay), (bx, by), (cx, cy)] = xy;
+        let u = cx * by - cy * bx;
+        let v = ax * cy - ay * cx;
+        let w = bx * ay - by * ax;
+        if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+            return None;
+        }
+        let det = u + v + w;
+        if det == 0.0 {
+            return None;
+        }
+        let z = rel.map(|p| s.z * p[self.kz]);
+        let t = (u * z[0] + v * z[1] + w * z[2]) / det;
+        if !(t > t_min && t < t_max) {
+            return None;
+        }
+        Some((t, [u / det, v / det, w / det]))
+    }
+
+    /// Ray/sphere test for a unit direction: the nearest `t` in
+    /// (`t_min`, `t_max`).
+    pub fn sphere(&self, sphere: &Sphere, t_min: f64, t_max: f64) -> Option<f64> {
+        let f = self.origin - sphere.center;
+        let b = -f.dot(self.dir);
+        // r^2 - |f + b d|^2, factored: no catastrophic cancellation when the
+        // ray passes far from the centre relative to its distance.
+        let l = (f + self.dir * b).length();
+        let r = sphere.radius;
+        let disc = (r - l) * (r + l);
+        if disc < 0.0 {
+            return None;
+        }
+        let q = b + disc.sqrt().copysign(b);
+        let fl = f.length();
+        let c = (fl - r) * (fl + r);
+        let (t0, t1) = if q == 0.0 { (0.0, 0.0) } else { (c / q, q) };
+        let (t0, t1) = if t0 <= t1 { (t0, t1) } else { (t1, t0) };
+        [t0, t1].into_iter().find(|&t| t > t_min && t < t_max)
+    }
+}
+
+/// The BVH over a [`Geometry`].
+pub struct Accel {
+    bvh: CwBvh,
+    triangles: usize,
+    pad: f32,
+}
+
+/// Pads an f64 box to an f32 one that surely contains it.
+fn padded(min: DVec3, max: DVec3, pad: f32) -> Aabb {
+    let lo = min.as_vec3a() - Vec3A::splat(pad);
+    let hi = max.as_vec3a() + Vec3A::splat(pad);
+    Aabb::new(lo.min(min.as_vec3a()), hi.max(max.as_vec3a()))
+}
+
+fn triangle_box(t: &Triangle, pad: f32) -> Aabb {
+    let min = t.p[0].min(t.p[1]).min(t.p[2]);
+    let max = t.p[0].max(t.p[1]).max(t.p[2]);
+    padded(min, max, pad)
+}
+
+fn sphere_box(s: &Sphere, pad: f32) -> Aabb {
+    let r = DVec3::splat(s.radius);
+    padded(s.center - r, s.center + r, pad)
+}
+
+impl Accel {
+    /// Builds the BVH. `reach` is the largest coordinate magnitude any ray
+    /// origin will have (the eye, the geometry); boxes are padded by a
+    /// relative 2^-18 of it, well above the f32 rounding of a ray over that
+    /// range.
+    pub fn build(geometry: &Geometry, reach: f64) -> Accel {
+        let extent = geometry
+            .triangles
+            .iter()
+            .flat_map(|t| t.p)
+            .chain(geometry.spheres.iter().map(|s| s.center.abs() + s.radius))
+            .fold(reach.abs(), |m, p| m.max(p.abs().max_element()));
+        let pad = (extent * 2f64.powi(-18)) as f32 + f32::MIN_POSITIVE;
+        let boxes: Vec<Aabb> = geometry
+            .triangles
+            .iter()
+            .map(|t| triangle_box(t, pad))
+            .chain(geometry.spheres.iter().map(|s| sphere_box(s, pad)))
+            .collect();
+        let bvh = if boxes.is_empty() {
+            CwBvh::default()
+        } else {
+            build_cwbvh(
+                &boxes,
+                BvhBuildParams::medium_build(),
+                &mut Default::default(),
+            )
+        };
+        Accel {
+            bvh,
+            triangles: geometry.triangles.len(),
+            pad,
+        }
+    }
+
+    fn prim(&self, id: usize) -> Prim {
+        let i = self.bvh.primitive_indices[id] as usize;
+        if i < self.triangles {
+            Prim::Triangle(i as u32)
+        } else {
+            Prim::Sphere((i - self.triangles) as u32)
+        }
+    }
+
+    fn f32_ray(ray: &Ray64, t_max: f64) -> Ray {
+        let t_max = if t_max.is_finite() {
+            (t_max as f32).next_up()
+        } else {
+            f32::INFINITY
+        };
+        Ray::new(ray.origin.as_vec3a(), ray.dir.as_vec3a(), 0.0, t_max)
+    }
+
+    /// The nearest hit with `t` in (`t_min`, `t_max`).
+    pub fn closest(&self, g: &Geometry, ray: &Ray64, t_min: f64, t_max: f64) -> Option<Hit> {
+        if self.bvh.nodes.is_empty() {
+            return None;
+        }
+        let mut best: Option<Hit> = None;
+        let mut hit = obvhs::ray::RayHit::none();
+        self.bvh
+            .ray_traverse(Self::f32_ray(ray, t_max), &mut hit, |_, id| {
+                let limit = best.map_or(t_max, |h| h.t);
+                let prim = self.prim(id);
+                let found = match prim {
+                    Prim::Triangle(i) => ray.triangle(&g.triangles[i as usize].p, t_min, limit),
+                    Prim::Sphere(i) => ray
+                        .sphere(&g.spheres[i as usize], t_min, limit)
+                        .map(|t| (t, [0.0; 3])),
+                };
+                match found {
+                    Some((t, bary)) => {
+                        best = Some(Hit { t, prim, bary });
+                        (t as f32).next_up()
+                    }
+                    None => f32::INFINITY,
+                }
+            });
+        best
+    }
+
+    /// True if anything other than `skip` lies at `t` in (`t_min`, `t_max`).
+    pub fn occluded(
+        &self,
+        g: &Geometry,
+        ray: &Ray64,
+        t_min: f64,
+        t_max: f64,
+        skip: Option<Prim>,
+    ) -> bool {
+        if self.bvh.nodes.is_empty() {
+            return false;
+        }
+        let miss = self
+            .bvh
+            .ray_traverse_miss(Self::f32_ray(ray, t_max), |_, id| {
+                let prim = self.prim(id);
+                if Some(prim) == skip {
+                    return f32::INFINITY;
+                }
+                let hit = match prim {
+                    Prim::Triangle(i) => ray
+                        .triangle(&g.triangles[i as usize].p, t_min, t_max)
+                        .is_some(),
+                    Prim::Sphere(i) => ray.sphere(&g.spheres[i as usize], t_min, t_max).is_some(),
+                };
+                if hit {
+                    f32::NEG_INFINITY
+                } else {
+                    f32::INFINITY
+                }
+            });
+        !miss
+    }
+
+    /// The box padding used, in world units.
+    pub fn padding(&self) -> f32 {
+        self.pad
+    }
+}
+
+/// The self-intersection offset of Waechter and Binder ("A Fast and Robust
+/// Method for Avoiding Self-Intersection", Ray Tracing Gems, ch. 6), in
+/// f64: moves `p` off the surface along the unit geometric normal `n` (on
+/// the side the new ray leaves toward) by a fixed number of ulps of `p`, or
+/// by a tiny absolute step near the origin where ulps vanish.
+pub fn offset_origin(p: DVec3, n: DVec3) -> DVec3 {
+    const ORIGIN: f64 = 1.0 / 32.0;
+    const FLOAT_SCALE: f64 = 1.0 / (1u64 << 45) as f64;
+    const INT_SCALE: f64 = 256.0;
+    let step = |pc: f64, nc: f64| -> f64 {
+        if pc.abs() < ORIGIN {
+            return pc + FLOAT_SCALE * nc;
+        }
+        let ulps = (INT_SCALE * nc) as i64;
+        let bits = pc.to_bits() as i64;
+        f64::from_bits((if pc < 0.0 { bits - ulps } else { bits + ulps }) as u64)
+    };
+    DVec3::new(step(p.x, n.x), step(p.y, n.y), step(p.z, n.z))
+}

@@ -1,0 +1,89 @@
+//! The crate's error type: every failure a user can cause, with where it is.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// Where in an input a problem was found.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Location {
+    /// The file, if the problem is in one.
+    pub file: Option<PathBuf>,
+    /// 1-based line, when known.
+    pub line: Option<usize>,
+    /// The key (`light[2].cutoff`), when known.
+    pub key: Option<String>,
+}
+
+impl fmt::Display for Location {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if let Some(file) = &self.file {
+            write!(f, "{}", file.display())?;
+            if let Some(line) = self.line {
+                write!(f, ":{line}")?;
+            }
+            write!(f, ": ")?;
+        }
+        if let Some(key) = &self.key {
+            write!(f, "`{key}`: ")?;
+        }
+        Ok(())
+    }
+}
+
+/// Everything that can go wrong, by layer.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The input is wrong: a scene, mesh or image that cannot be used.
+    #[error("{at}{message}")]
+    Input {
+        /// Where.
+        at: Location,
+        /// What is wrong, in words.
+        message: String,
+    },
+    /// A file could not be read or written.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
+    /// The command line asks for something impossible.
+    #[error("{0}")]
+    Usage(String),
+}
+
+/// Shorthand for this crate's results.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl Error {
+    /// An input error in `file` (line and key unknown).
+    pub fn in_file(file: &Path, message: impl Into<String>) -> Self {
+        Error::Input {
+            at: Location {
+                file: Some(file.to_path_buf()),
+                ..Location::default()
+            },
+            message: message.into(),
+        }
+    }
+    /// An input error at a line of `file`.
+    pub fn at_line(file: &Path, line: usize, message: impl Into<String>) -> Self {
+        Error::Input {
+            at: Location {
+                file: Some(file.to_path_buf()),
+                line: Some(line),
+                key: None,
+            },
+            message: message.into(),
+        }
+    }
+    /// An I/O error on `path`.
+    pub fn io(path: &Path, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+}

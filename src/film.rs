@@ -1,0 +1,240 @@
+//! Images: the float RGB + coverage film, and EXR / PNG reading and writing.
+//!
+//! Writes are atomic: a temporary file in the destination's folder, renamed
+//! over the destination only when complete, so a failed run never leaves a
+//! partial file nor touches an existing one.
+
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+
+/// A linear RGB image with per-pixel coverage; row 0 is the top row.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Film {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// RGB triples, row-major from the top-left.
+    pub rgb: Vec<f32>,
+    /// Coverage per pixel: the fraction of its samples that hit geometry.
+    pub alpha: Vec<f32>,
+}
+
+impl Film {
+    /// A black, uncovered image.
+    pub fn new(width: u32, height: u32) -> Film {
+        let n = width as usize * height as usize;
+        Film {
+            width,
+            height,
+            rgb: vec![0.0; 3 * n],
+            alpha: vec![0.0; n],
+        }
+    }
+
+    fn index(&self, x: u32, y: u32) -> usize {
+        y as usize * self.width as usize + x as usize
+    }
+
+    /// The RGB value at column `x`, row `y`.
+    pub fn pixel(&self, x: u32, y: u32) -> [f32; 3] {
+        let i = 3 * self.index(x, y);
+        [self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]]
+    }
+
+    /// The coverage at column `x`, row `y`.
+    pub fn coverage(&self, x: u32, y: u32) -> f32 {
+        self.alpha[self.index(x, y)]
+    }
+
+    /// Sets a pixel.
+    pub fn set(&mut self, x: u32, y: u32, rgb: [f32; 3], alpha: f32) {
+        let i = self.index(x, y);
+        self.rgb[3 * i..3 * i + 3].copy_from_slice(&rgb);
+        self.alpha[i] = alpha;
+    }
+
+    /// Writes an EXR: f32 channels R, G, B (raw linear values) and A
+    /// (coverage), with `attributes` as text header attributes.
+    pub fn write_exr(&self, path: &Path, attributes: &[(String, String)]) -> Result<()> {
+        use exr::prelude::*;
+        let (w, h) = (self.width as usize, self.height as usize);
+        let channel = |name: &str, c: usize| {
+            let data: Vec<f32> = if c == 3 {
+                self.alpha.clone()
+            } else {
+                self.rgb.iter().skip(c).step_by(3).copied().collect()
+            };
+            AnyChannel::new(name, FlatSamples::F32(data))
+        };
+        let channels = AnyChannels::sort(SmallVec::from_vec(vec![
+            channel("R", 0),
+            channel("G", 1),
+            channel("B", 2),
+            channel("A", 3),
+        ]));
+        let mut layer_attributes = LayerAttributes::default();
+        layer_attributes.software_name =
+            Some(Text::from(concat!("phongref ", env!("CARGO_PKG_VERSION"))));
+        let layer = Layer::new((w, h), layer_attributes, Encoding::SMALL_LOSSLESS, channels);
+        let mut image = Image::from_layer(layer);
+        for (k, v) in attributes {
+            image.attributes.other.insert(
+                Text::from(k.as_str()),
+                AttributeValue::Text(Text::from(v.as_str())),
+            );
+        }
+        write_atomic(path, |file| {
+            image
+                .write()
+                .non_parallel()
+                .to_buffered(file)
+                .map_err(|e| std::io::Error::other(e.to_string()))
+        })
+    }
+
+    /// Writes an 8-bit RGB PNG: `floor(255 * clamp(v, 0, 1) + 0.5)`, or the
+    /// sRGB transfer curve first when `srgb`.
+    pub fn write_png(&self, path: &Path, srgb: bool) -> Result<()> {
+        let bytes: Vec<u8> = self.rgb.iter().map(|&v| to_u8(v, srgb)).collect();
+        let img = image::RgbImage::from_raw(self.width, self.height, bytes)
+            .ok_or_else(|| Error::Usage("image buffer size mismatch".into()))?;
+        write_atomic(path, |file| {
+            img.write_to(file, image::ImageFormat::Png)
+                .map_err(|e| std::io::Error::other(e.to_string()))
+        })
+    }
+
+    /// Reads an EXR written by phongref or any tool: R, G, B (missing ones
+    /// read 0) and A (missing reads 1).
+    pub fn read_exr(path: &Path) -> Result<Film> {
+        use exr::prelude::*;
+        let image = read_all_flat_layers_from_file(path)
+            .map_err(|e| crate::error::Error::in_file(path, format!("cannot read the EXR: {e}")))?;
+        let layer = image
+            .layer_data
+            .first()
+            .ok_or_else(|| crate::error::Error::in_file(path, "the EXR has no layers"))?;
+        let (w, h) = (layer.size.width(), layer.size.height());
+        let mut film = Film::new(w as u32, h as u32);
+        film.alpha.fill(1.0);
+        for ch in &layer.channel_data.list {
+            let name = ch.name.to_string();
+            let c = match name.as_str() {
+                "R" => 0,
+                "G" => 1,
+                "B" => 2,
+                "A" => 3,
+                _ => continue,
+            };
+            for (i, v) in ch.sample_data.values_as_f32().enumerate() {
+                if c == 3 {
+                    film.alpha[i] = v;
+                } else {
+                    film.rgb[3 * i + c] = v;
+                }
+            }
+        }
+        Ok(film)
+    }
+
+    /// Reads the text header attributes of an EXR.
+    pub fn read_exr_attributes(path: &Path) -> Result<HashMap<String, String>> {
+        let meta = exr::meta::MetaData::read_from_file(path, false)
+            .map_err(|e| Error::in_file(path, format!("cannot read the EXR: {e}")))?;
+        let mut out = HashMap::new();
+        for header in &meta.headers {
+            for (k, v) in header
+                .shared_attributes
+                .other
+                .iter()
+                .chain(header.own_attributes.other.iter())
+            {
+                if let exr::meta::attribute::AttributeValue::Text(t) = v {
+                    out.insert(k.to_string(), t.to_string());
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    /// Reads a PNG (any bit depth, alpha ignored) as value / max, decoding
+    /// the sRGB curve when `srgb`. Coverage reads 1.
+    pub fn read_png(path: &Path, srgb: bool) -> Result<Film> {
+        let img = image::open(path)
+            .map_err(|e| Error::in_file(path, format!("cannot read the image: {e}")))?;
+        let rgb = img.to_rgb32f();
+        let mut film = Film::new(rgb.width(), rgb.height());
+        film.alpha.fill(1.0);
+        for (dst, &v) in film.rgb.iter_mut().zip(rgb.as_raw()) {
+            *dst = if srgb { srgb_decode(v) } else { v };
+        }
+        Ok(film)
+    }
+}
+
+/// The PNG encoding of one channel value.
+pub fn to_u8(v: f32, srgb: bool) -> u8 {
+    let v = if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) };
+    let v = if srgb { srgb_encode(v) } else { v };
+    (255.0 * v + 0.5).floor() as u8
+}
+
+/// The sRGB transfer curve (IEC 61966-2-1), linear to encoded.
+pub fn srgb_encode(v: f32) -> f32 {
+    if v <= 0.003_130_8 {
+        12.92 * v
+    } else {
+        1.055 * v.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// The inverse sRGB curve, encoded to linear.
+pub fn srgb_decode(v: f32) -> f32 {
+    if v <= 0.040_45 {
+        v / 12.92
+    } else {
+        ((v + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// Checks that `path` can be an output: not a directory, and its folder
+/// exists or can be created.
+pub fn check_output(path: &Path) -> Result<()> {
+    if path.is_dir() {
+        return Err(Error::Usage(format!(
+            "{}: is a directory, not an output file",
+            path.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Writes through `write` to a temporary file next to `path`, then renames it
+/// over `path`. On any error the temporary file is removed and `path` is
+/// untouched.
+pub fn write_atomic(
+    path: &Path,
+    write: impl FnOnce(&mut std::io::BufWriter<&mut std::fs::File>) -> std::io::Result<()>,
+) -> Result<()> {
+    check_output(path)?;
+    let dir: PathBuf = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    let mut tmp = tempfile::Builder::new()
+        .prefix(".phongref-")
+        .tempfile_in(&dir)
+        .map_err(|e| Error::io(path, e))?;
+    {
+        let mut buf = std::io::BufWriter::new(tmp.as_file_mut());
+        write(&mut buf).map_err(|e| Error::io(path, e))?;
+        buf.flush().map_err(|e| Error::io(path, e))?;
+    }
+    tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
+    Ok(())
+}

@@ -1,0 +1,25 @@
+//! phongref: a ray-casting reference renderer for the classic empirical
+//! illumination models (Phong, Blinn-Phong), with the rasterizing shading
+//! modes it judges.
+//!
+//! Data flows one way: a [`scene::Scene`] is loaded and validated, turned
+//! into world [`geometry::Geometry`] and an [`accel::Accel`], and rendered by
+//! the [`raycast::RayCaster`] into a [`film::Film`]. Every renderer evaluates
+//! the one equation in [`lighting`].
+
+#![warn(missing_docs)]
+
+pub mod accel;
+pub mod camera;
+pub mod error;
+pub mod film;
+pub mod geometry;
+pub mod light;
+pub mod lighting;
+pub mod pipeline;
+pub mod raycast;
+pub mod real;
+pub mod sampling;
+pub mod scene;
+
+pub use error::{Error, Result};

@@ -1,0 +1,191 @@
+//! The lighting equation of SCENE_FORMAT.md, and nothing else.
+//!
+//! ```text
+//! color = emission + ka * I_a
+//!       + sum_l  vis_l * f_att(d) * f_spot * I_l * ( kd * max(0, N.L) + spec )
+//! spec  = ks * max(0, N.H)^n,  H = normalize(L + V)      (blinn)
+//! spec  = ks * max(0, R.V)^n,  R = 2 (N.L) N - L         (phong)
+//! spec  = 0 where N.L <= 0
+//! ```
+//!
+//! Generic over [`Real`]: the ray caster calls it in `f64`, the rasterizer in
+//! `f32`. Visibility is a callback, so the ray caster traces shadow rays and
+//! the rasterizer answers 1.
+
+use crate::light::{Incident, Light};
+use crate::real::{Real, V3};
+
+/// Which specular term the scene uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Model {
+    /// Blinn-Phong: `(N.H)^n`.
+    #[default]
+    Blinn,
+    /// Phong: `(R.V)^n`.
+    Phong,
+}
+
+/// Surface coefficients of the empirical model.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Material<R> {
+    /// Ambient reflectance `k_a`.
+    pub ka: V3<R>,
+    /// Diffuse reflectance `k_d`.
+    pub kd: V3<R>,
+    /// Specular reflectance `k_s`.
+    pub ks: V3<R>,
+    /// Specular exponent `n >= 0`.
+    pub shininess: R,
+    /// Emitted colour, added unlit.
+    pub emission: V3<R>,
+}
+
+impl<R: Real> Material<R> {
+    /// OpenGL's default material: ka 0.2, kd 0.8, ks 0, n 0, no emission.
+    pub fn opengl_default() -> Self {
+        Material {
+            ka: V3::splat(R::of(0.2)),
+            kd: V3::splat(R::of(0.8)),
+            ks: V3::zero(),
+            shininess: R::zero(),
+            emission: V3::zero(),
+        }
+    }
+    /// The same material in another precision.
+    pub fn cast<S: Real>(&self) -> Material<S> {
+        Material {
+            ka: self.ka.cast(),
+            kd: self.kd.cast(),
+            ks: self.ks.cast(),
+            shininess: S::of(self.shininess.to_f64()),
+            emission: self.emission.cast(),
+        }
+    }
+}
+
+/// The specular factor `max(0, N.H)^n` or `max(0, R.V)^n` for unit `n`, `v`,
+/// `l` with `n_dot_l = N.L > 0`.
+///
+/// Where `L = -V` the halfway vector has no direction; the factor is then 0.
+pub fn specular_factor<R: Real>(
+    model: Model,
+    n: V3<R>,
+    v: V3<R>,
+    l: V3<R>,
+    n_dot_l: R,
+    shininess: R,
+) -> R {
+    let cosine = match model {
+        Model::Blinn => match (l + v).try_normalize() {
+            Some(h) => n.dot(h),
+            None => return R::zero(),
+        },
+        Model::Phong => {
+            let two = R::one() + R::one();
+            let r = n * (two * n_dot_l) - l;
+            r.dot(v)
+        }
+    };
+    // Rounding can push a cosine of unit vectors just past 1; clamp so a huge
+    // exponent cannot overflow.
+    cosine.max(R::zero()).min(R::one()).powf(shininess)
+}
+
+/// `kd max(0, N.L) + spec`, times the incident intensity: the unshadowed
+/// contribution of one light sample. Zero where `N.L <= 0`.
+pub fn direct<R: Real>(
+    m: &Material<R>,
+    model: Model,
+    n: V3<R>,
+    v: V3<R>,
+    inc: &Incident<R>,
+) -> V3<R> {
+    let n_dot_l = n.dot(inc.dir);
+    if n_dot_l <= R::zero() {
+        return V3::zero();
+    }
+    let spec = if m.ks.is_zero() {
+        R::zero()
+    } else {
+        specular_factor(model, n, v, inc.dir, n_dot_l, m.shininess)
+    };
+    let reflect = m.kd * n_dot_l + m.ks * spec;
+    reflect.mul_elem(inc.intensity)
+}
+
+/// Everything the equation needs about the point being shaded.
+#[derive(Clone, Copy, Debug)]
+pub struct ShadingPoint<R> {
+    /// World position.
+    pub p: V3<R>,
+    /// Unit shading normal, already flipped for two-sided back faces.
+    pub n: V3<R>,
+    /// Unit vector from the point toward the eye.
+    pub v: V3<R>,
+}
+
+/// Where the lighting of one evaluation comes from.
+pub struct Environment<'a, R> {
+    /// All lights of the scene.
+    pub lights: &'a [Light<R>],
+    /// The scene's ambient light `I_a`.
+    pub ambient: V3<R>,
+    /// The specular model.
+    pub model: Model,
+}
+
+/// The full equation at one point.
+///
+/// `sample_uv(light, sample)` gives the position in [0, 1)^2 of area-light
+/// sample `sample` of light `light` (it is not called for other lights);
+/// `visibility(light, incident)` gives `vis` in [0, 1] and is called only
+/// where the unshadowed contribution is non-zero, so no shadow ray is wasted
+/// on a light that cannot contribute.
+pub fn shade<R: Real>(
+    sp: &ShadingPoint<R>,
+    m: &Material<R>,
+    env: &Environment<R>,
+    mut sample_uv: impl FnMut(usize, u32) -> [R; 2],
+    mut visibility: impl FnMut(usize, &Incident<R>) -> R,
+) -> V3<R> {
+    let mut color = m.emission + m.ka.mul_elem(env.ambient);
+    for (index, light) in env.lights.iter().enumerate() {
+        let count = if light.is_area() {
+            light.samples.max(1)
+        } else {
+            1
+        };
+        let mut sum = V3::zero();
+        for s in 0..count {
+            let uv = if light.is_area() {
+                sample_uv(index, s)
+            } else {
+                [R::zero(); 2]
+            };
+            let inc = light.incident(sp.p, uv);
+            let c = direct(m, env.model, sp.n, sp.v, &inc);
+            if c.is_zero() {
+                continue;
+            }
+            let vis = visibility(index, &inc);
+            if vis > R::zero() {
+                sum = sum + c * vis;
+            }
+        }
+        color = color + sum / R::of(count as f64);
+    }
+    saturate(color)
+}
+
+/// Replaces infinities (from saturated intensities) with `R::MAX`; the
+/// equation never produces NaN from finite, validated input.
+pub fn saturate<R: Real>(c: V3<R>) -> V3<R> {
+    c.map(|x| {
+        if x.is_nan() {
+            R::zero()
+        } else {
+            x.min(R::max_value())
+        }
+    })
+}

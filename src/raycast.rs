@@ -1,0 +1,261 @@
+//! The reference ray caster: pixels to rays to hits to the lighting
+//! equation in f64, with shadow rays, into a [`Film`].
+//!
+//! Tiles run in parallel on rayon; every pixel is a pure function of the
+//! scene, so the image is bit-identical on any number of threads.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::accel::{offset_origin, Accel, Hit, Prim, Ray64};
+use crate::film::Film;
+use crate::geometry::Geometry;
+use crate::light::{Incident, Light};
+use crate::lighting::{shade, Environment, ShadingPoint};
+use crate::real::V3;
+use crate::sampling::{light_uv, pixel_offset};
+use crate::scene::Scene;
+
+/// Choices that override the scene for one render.
+#[derive(Clone, Debug, Default)]
+pub struct RenderOptions {
+    /// Force shadows off (`--no-shadows`).
+    pub no_shadows: bool,
+    /// Override every area light's sample count (`--light-samples`).
+    pub light_samples: Option<u32>,
+    /// Override samples per pixel (`--spp`).
+    pub samples_per_pixel: Option<u32>,
+}
+
+/// Counts from one render.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RenderStats {
+    /// Camera rays traced.
+    pub primary_rays: u64,
+    /// Shadow rays traced.
+    pub shadow_rays: u64,
+}
+
+/// A scene ready to ray-cast: geometry and its BVH.
+pub struct RayCaster<'a> {
+    scene: &'a Scene,
+    geometry: &'a Geometry,
+    accel: &'a Accel,
+    lights: Vec<Light<f64>>,
+    shadows: bool,
+    spp: u32,
+}
+
+/// Tile edge in pixels: small enough to balance two threads on a 64-pixel
+/// image, large enough that scheduling costs nothing.
+const TILE: u32 = 16;
+
+/// What a primary ray hit, ready to shade.
+struct Surface {
+    sp: ShadingPoint<f64>,
+    /// Unit geometric normal on the side the ray came from.
+    ng_toward_viewer: DVec3,
+    material: u32,
+    prim: Prim,
+}
+
+impl<'a> RayCaster<'a> {
+    /// Prepares a render of `scene` over `geometry` and its `accel`.
+    pub fn new(
+        scene: &'a Scene,
+        geometry: &'a Geometry,
+        accel: &'a Accel,
+        options: &RenderOptions,
+    ) -> Self {
+        let lights = scene
+            .lights
+            .iter()
+            .map(|l| Light {
+                samples: match options.light_samples {
+                    Some(n) if l.is_area() => n.max(1),
+                    _ => l.samples,
+                },
+                ..*l
+            })
+            .collect();
+        RayCaster {
+            scene,
+            geometry,
+            accel,
+            lights,
+            shadows: scene.render.shadows && !options.no_shadows,
+            spp: options
+                .samples_per_pixel
+                .unwrap_or(scene.render.samples_per_pixel),
+        }
+    }
+
+    /// Renders the image; `progress` is called with the number of pixels of
+    /// each finished tile.
+    pub fn render(&self, progress: &(dyn Fn(u64) + Sync)) -> (Film, RenderStats) {
+        let cam = &self.scene.camera;
+        let (w, h) = (cam.width, cam.height);
+        let tiles_x = w.div_ceil(TILE);
+        let tiles = (tiles_x * h.div_ceil(TILE)) as usize;
+        let shadow_rays = AtomicU64::new(0);
+        let results: Vec<Vec<([f32; 3], f32)>> = (0..tiles)
+            .into_par_iter()
+            .map(|t| {
+                let (x0, y0) = ((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
+                let mut shadows = 0;
+                let mut out = Vec::with_capacity((TILE * TILE) as usize);
+                for y in y0..(y0 + TILE).min(h) {
+                    for x in x0..(x0 + TILE).min(w) {
+                        out.push(self.pixel(x, y, &mut shadows));
+                    }
+                }
+                shadow_rays.fetch_add(shadows, Ordering::Relaxed);
+                progress(out.len() as u64);
+                out
+            })
+            .collect();
+        let mut film = Film::new(w, h);
+        for (t, tile) in results.into_iter().enumerate() {
+            let (x0, y0) = ((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
+            let tw = (x0 + TILE).min(w) - x0;
+            for (k, (rgb, a)) in tile.into_iter().enumerate() {
+                film.set(x0 + k as u32 % tw, y0 + k as u32 / tw, rgb, a);
+            }
+        }
+        let stats = RenderStats {
+            primary_rays: w as u64 * h as u64 * self.spp as u64,
+            shadow_rays: shadow_rays.into_inner(),
+        };
+        (film, stats)
+    }
+
+    /// One pixel: the box-filtered mean of its samples, and its coverage.
+    pub fn pixel(&self, x: u32, y: u32, shadow_rays: &mut u64) -> ([f32; 3], f32) {
+        let cam = &self.scene.camera;
+        let frame = cam.frame();
+        let pixel = y as u64 * cam.width as u64 + x as u64;
+        let mut sum = V3::zero();
+        let mut hits = 0u32;
+        for s in 0..self.spp {
+            let [dx, dy] = pixel_offset(pixel, s, self.spp);
+            let pr = cam.ray(&frame, x as f64 + dx, y as f64 + dy);
+            let ray = Ray64::new(pr.origin, pr.dir);
+            match self.accel.closest(self.geometry, &ray, pr.t_min, pr.t_max) {
+                Some(hit) => {
+                    hits += 1;
+                    sum = sum + self.shade_hit(&ray, &hit, pixel, s, shadow_rays);
+                }
+                None => sum = sum + self.scene.render.background,
+            }
+        }
+        let n = self.spp as f64;
+        let c = sum / n;
+        (c.to_f64().map(to_f32), hits as f32 / self.spp as f32)
+    }
+
+    fn surface(&self, ray: &Ray64, hit: &Hit) -> Surface {
+        let g = self.geometry;
+        let (p, ng, ns, material) = match hit.prim {
+            Prim::Triangle(i) => {
+                let tri = &g.triangles[i as usize];
+                let [b0, b1, b2] = hit.bary;
+                let p = tri.p[0] * b0 + tri.p[1] * b1 + tri.p[2] * b2;
+                let ng = tri.cross().normalize();
+                let ns = (tri.n[0] * b0 + tri.n[1] * b1 + tri.n[2] * b2)
+                    .try_normalize()
+                    .unwrap_or(ng);
+                (p, ng, ns, tri.material)
+            }
+            Prim::Sphere(i) => {
+                let s = &g.spheres[i as usize];
+                let on = ray.origin + ray.dir * hit.t;
+                // Re-project onto the surface: removes the error of o + t d.
+                let ng = (on - s.center).normalize();
+                (s.center + ng * s.radius, ng, ng, s.material)
+            }
+        };
+        let back = ng.dot(ray.dir) > 0.0;
+        let n = if back && self.scene.render.two_sided {
+            -ns
+        } else {
+            ns
+        };
+        Surface {
+            sp: ShadingPoint {
+                p: V3::from_dvec(p),
+                n: V3::from_dvec(n),
+                v: V3::from_dvec(-ray.dir),
+            },
+            ng_toward_viewer: if back { -ng } else { ng },
+            material,
+            prim: hit.prim,
+        }
+    }
+
+    fn shade_hit(
+        &self,
+        ray: &Ray64,
+        hit: &Hit,
+        pixel: u64,
+        ps: u32,
+        shadow_rays: &mut u64,
+    ) -> V3<f64> {
+        let surf = self.surface(ray, hit);
+        let env = Environment {
+            lights: &self.lights,
+            ambient: self.scene.render.ambient,
+            model: self.scene.render.model,
+        };
+        let material = &self.scene.materials[surf.material as usize];
+        let lights = &self.lights;
+        shade(
+            &surf.sp,
+            material,
+            &env,
+            |li, s| light_uv(pixel, ps, li, s, lights[li].samples),
+            |_, inc| {
+                if !self.shadows {
+                    return 1.0;
+                }
+                *shadow_rays += 1;
+                self.visible(&surf, inc)
+            },
+        )
+    }
+
+    /// 1 if nothing blocks the segment from the surface to the light.
+    fn visible(&self, surf: &Surface, inc: &Incident<f64>) -> f64 {
+        let l = DVec3::from(inc.dir.to_f64());
+        let ng = surf.ng_toward_viewer;
+        let side = if ng.dot(l) >= 0.0 { ng } else { -ng };
+        let origin = offset_origin(DVec3::from(surf.sp.p.to_f64()), side);
+        let dist = if inc.dist.is_finite() {
+            (DVec3::from(surf.sp.p.to_f64()) + l * inc.dist - origin).length()
+        } else {
+            f64::INFINITY
+        };
+        let ray = Ray64::new(origin, l);
+        // A triangle cannot shadow its own points; a sphere can (from inside).
+        let skip = match surf.prim {
+            Prim::Triangle(_) => Some(surf.prim),
+            Prim::Sphere(_) => None,
+        };
+        if self.accel.occluded(self.geometry, &ray, 0.0, dist, skip) {
+            0.0
+        } else {
+            1.0
+        }
+    }
+}
+
+/// Rounds to f32, saturating at the largest finite f32 (EXR receives no
+/// infinities).
+pub fn to_f32(v: f64) -> f32 {
+    if v.is_nan() {
+        0.0
+    } else {
+        v.clamp(-f32::MAX as f64, f32::MAX as f64) as f32
+    }
+}

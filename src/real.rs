@@ -1,0 +1,146 @@
+//! The scalar and vector types the lighting equation is generic over.
+//!
+//! The reference ray caster evaluates in `f64`, the rasterizer in `f32`; both
+//! call the same generic code through [`Real`] and [`V3`].
+
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+/// A floating-point scalar: `f32` or `f64`.
+pub trait Real:
+    num_traits::Float + num_traits::FloatConst + Send + Sync + Default + std::fmt::Debug + 'static
+{
+    /// Converts from `f64`, rounding to nearest.
+    fn of(x: f64) -> Self;
+    /// Converts to `f64` exactly.
+    fn to_f64(self) -> f64;
+}
+
+impl Real for f32 {
+    fn of(x: f64) -> Self {
+        x as f32
+    }
+    fn to_f64(self) -> f64 {
+        self as f64
+    }
+}
+
+impl Real for f64 {
+    fn of(x: f64) -> Self {
+        x
+    }
+    fn to_f64(self) -> f64 {
+        self
+    }
+}
+
+/// A 3-vector of [`Real`]s: points, directions and RGB colours alike.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct V3<R> {
+    /// First component (x, or red).
+    pub x: R,
+    /// Second component (y, or green).
+    pub y: R,
+    /// Third component (z, or blue).
+    pub z: R,
+}
+
+/// Shorthand constructor for [`V3`].
+pub fn v3<R>(x: R, y: R, z: R) -> V3<R> {
+    V3 { x, y, z }
+}
+
+impl<R: Real> V3<R> {
+    /// All three components set to `s`.
+    pub fn splat(s: R) -> Self {
+        v3(s, s, s)
+    }
+    /// The zero vector.
+    pub fn zero() -> Self {
+        Self::splat(R::zero())
+    }
+    /// Converts from an `f64` array.
+    pub fn of(a: [f64; 3]) -> Self {
+        v3(R::of(a[0]), R::of(a[1]), R::of(a[2]))
+    }
+    /// Converts from a glam `DVec3`.
+    pub fn from_dvec(d: glam::DVec3) -> Self {
+        Self::of(d.to_array())
+    }
+    /// Converts to an `f64` array.
+    pub fn to_f64(self) -> [f64; 3] {
+        [self.x.to_f64(), self.y.to_f64(), self.z.to_f64()]
+    }
+    /// Dot product.
+    pub fn dot(self, o: Self) -> R {
+        self.x * o.x + self.y * o.y + self.z * o.z
+    }
+    /// Cross product.
+    pub fn cross(self, o: Self) -> Self {
+        v3(
+            self.y * o.z - self.z * o.y,
+            self.z * o.x - self.x * o.z,
+            self.x * o.y - self.y * o.x,
+        )
+    }
+    /// Euclidean length, computed without overflow or underflow (hypot).
+    pub fn length(self) -> R {
+        self.x.hypot(self.y).hypot(self.z)
+    }
+    /// The unit vector along `self`, or `None` if it has no direction
+    /// (zero length, or not finite).
+    pub fn try_normalize(self) -> Option<Self> {
+        let len = self.length();
+        if len > R::zero() && len.is_finite() {
+            Some(self / len)
+        } else {
+            None
+        }
+    }
+    /// Per-component product (colours).
+    pub fn mul_elem(self, o: Self) -> Self {
+        v3(self.x * o.x, self.y * o.y, self.z * o.z)
+    }
+    /// True if every component is finite.
+    pub fn is_finite(self) -> bool {
+        self.x.is_finite() && self.y.is_finite() && self.z.is_finite()
+    }
+    /// True if every component is zero.
+    pub fn is_zero(self) -> bool {
+        self.x == R::zero() && self.y == R::zero() && self.z == R::zero()
+    }
+    /// Converts to another precision.
+    pub fn cast<S: Real>(self) -> V3<S> {
+        V3::of(self.to_f64())
+    }
+}
+
+impl<R: Real> Add for V3<R> {
+    type Output = Self;
+    fn add(self, o: Self) -> Self {
+        v3(self.x + o.x, self.y + o.y, self.z + o.z)
+    }
+}
+impl<R: Real> Sub for V3<R> {
+    type Output = Self;
+    fn sub(self, o: Self) -> Self {
+        v3(self.x - o.x, self.y - o.y, self.z - o.z)
+    }
+}
+impl<R: Real> Neg for V3<R> {
+    type Output = Self;
+    fn neg(self) -> Self {
+        v3(-self.x, -self.y, -self.z)
+    }
+}
+impl<R: Real> Mul<R> for V3<R> {
+    type Output = Self;
+    fn mul(self, s: R) -> Self {
+        v3(self.x * s, self.y * s, self.z * s)
+    }
+}
+impl<R: Real> Div<R> for V3<R> {
+    type Output = Self;
+    fn div(self, s: R) -> Self {
+        v3(self.x / s, self.y / s, self.z / s)
+    }
+}

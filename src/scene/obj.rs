@@ -1,0 +1,259 @@
+//! Wavefront OBJ + MTL meshes through tobj, with the contract's rules for
+//! triangulation, materials and normals.
+
+use std::path::Path;
+
+use glam::DVec3;
+
+use crate::error::{Error, Result};
+use crate::lighting::Material;
+use crate::real::V3;
+
+/// Marks a face with no material: the scene's OpenGL default applies.
+pub const NO_MATERIAL: u32 = u32::MAX;
+
+/// A triangle mesh in object space.
+#[derive(Clone, Debug, Default)]
+pub struct TriMesh {
+    /// Vertex positions.
+    pub positions: Vec<DVec3>,
+    /// Normals (not necessarily unit), indexed by `normal_indices`.
+    pub normals: Vec<DVec3>,
+    /// Position indices, three per triangle.
+    pub indices: Vec<[u32; 3]>,
+    /// Normal indices, three per triangle.
+    pub normal_indices: Vec<[u32; 3]>,
+    /// Scene material index per triangle, or [`NO_MATERIAL`].
+    pub materials: Vec<u32>,
+}
+
+impl TriMesh {
+    /// Number of triangles.
+    pub fn len(&self) -> usize {
+        self.indices.len()
+    }
+    /// True if the mesh has no triangles.
+    pub fn is_empty(&self) -> bool {
+        self.indices.is_empty()
+    }
+    /// Appends `other`, offsetting its indices.
+    fn append(&mut self, other: TriMesh) {
+        let p0 = self.positions.len() as u32;
+        let n0 = self.normals.len() as u32;
+        self.positions.extend(other.positions);
+        self.normals.extend(other.normals);
+        self.indices
+            .extend(other.indices.iter().map(|t| t.map(|i| i + p0)));
+        self.normal_indices
+            .extend(other.normal_indices.iter().map(|t| t.map(|i| i + n0)));
+        self.materials.extend(other.materials);
+    }
+}
+
+/// What a light scan of the OBJ text finds before tobj parses it (tobj
+/// neither reports lines nor says whether a corner lacked its `vn`).
+struct Scan {
+    all_corners_have_normals: bool,
+    has_faces: bool,
+}
+
+fn scan(path: &Path, text: &str) -> Result<Scan> {
+    let (mut v, mut vn) = (0i64, 0i64);
+    let mut faces = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        match words.next() {
+            Some("v") => v += 1,
+            Some("vn") => vn += 1,
+            Some("f") => faces.push((n + 1, line, v, vn)),
+            _ => {}
+        }
+    }
+    let mut all = !faces.is_empty();
+    // Negative indices count back from the vertices defined so far;
+    // positive ones may name any vertex of the file.
+    for &(n, line, v_here, vn_here) in &faces {
+        let corners: Vec<&str> = line.split_whitespace().skip(1).collect();
+        if corners.len() < 3 {
+            return Err(Error::at_line(path, n, "a face needs at least 3 vertices"));
+        }
+        for corner in corners {
+            let mut parts = corner.split('/');
+            let vi = parse_index(path, n, parts.next(), (v, v_here), "vertex")?;
+            if vi.is_none() {
+                return Err(Error::at_line(
+                    path,
+                    n,
+                    format!("face corner `{corner}` has no vertex index"),
+                ));
+            }
+            let _vt = parts.next();
+            let ni = parse_index(path, n, parts.next(), (vn, vn_here), "normal")?;
+            all &= ni.is_some();
+        }
+    }
+    Ok(Scan {
+        all_corners_have_normals: all,
+        has_faces: !faces.is_empty(),
+    })
+}
+
+/// Checks a 1-based (or negative, relative) OBJ index against `count`.
+fn parse_index(
+    path: &Path,
+    line: usize,
+    s: Option<&str>,
+    counts: (i64, i64),
+    what: &str,
+) -> Result<Option<i64>> {
+    let (count, so_far) = counts;
+    let Some(s) = s.filter(|s| !s.is_empty()) else {
+        return Ok(None);
+    };
+    let i: i64 = s
+        .parse()
+        .map_err(|_| Error::at_line(path, line, format!("`{s}` is not a {what} index")))?;
+    let resolved = if i < 0 { so_far + i + 1 } else { i };
+    if i == 0 || resolved < 1 || resolved > count {
+        return Err(Error::at_line(
+            path,
+            line,
+            format!("{what} index {i} is out of range (the file has {count} {what}s)"),
+        ));
+    }
+    Ok(Some(resolved))
+}
+
+/// Loads an OBJ file; its MTL materials are appended to `materials` and
+/// `names`, and the mesh's faces refer to them.
+pub(super) fn load(
+    path: &Path,
+    materials: &mut Vec<Material<f64>>,
+    names: &mut Vec<String>,
+) -> Result<TriMesh> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let scan = scan(path, &text)?;
+    if !scan.has_faces {
+        return Err(Error::in_file(path, "the OBJ file has no faces"));
+    }
+    let options = tobj::LoadOptions {
+        triangulate: true,
+        single_index: false,
+        ignore_points: true,
+        ignore_lines: true,
+        ..Default::default()
+    };
+    let (models, mtl) = tobj::load_obj(path, &options)
+        .map_err(|e| Error::in_file(path, format!("cannot load the OBJ: {e}")))?;
+    // A missing or unreadable MTL is not fatal: its faces get the default
+    // material, as faces with no `usemtl` do.
+    let mtl = mtl.unwrap_or_default();
+    let first = materials.len() as u32;
+    for m in &mtl {
+        materials.push(mtl_material(path, m)?);
+        names.push(m.name.clone());
+    }
+    let mut mesh = TriMesh::default();
+    for model in models {
+        let material = model
+            .mesh
+            .material_id
+            .filter(|&id| id < mtl.len())
+            .map_or(NO_MATERIAL, |id| first + id as u32);
+        mesh.append(model_mesh(
+            path,
+            &model.mesh,
+            material,
+            scan.all_corners_have_normals,
+        )?);
+    }
+    Ok(mesh)
+}
+
+fn mtl_material(path: &Path, m: &tobj::Material) -> Result<Material<f64>> {
+    let get = |c: Option<[f64; 3]>, key: &str| -> Result<V3<f64>> {
+        let c = c.unwrap_or([0.0; 3]);
+        if c.iter().all(|x| x.is_finite() && *x >= 0.0) {
+            Ok(V3::of(c))
+        } else {
+            Err(Error::in_file(
+                path,
+                format!("MTL material `{}`: {key} must be finite and >= 0", m.name),
+            ))
+        }
+    };
+    let shininess = m.shininess.unwrap_or(0.0);
+    if !(shininess.is_finite() && shininess >= 0.0) {
+        return Err(Error::in_file(
+            path,
+            format!("MTL material `{}`: Ns must be finite and >= 0", m.name),
+        ));
+    }
+    Ok(Material {
+        ka: get(m.ambient, "Ka")?,
+        kd: get(m.diffuse, "Kd")?,
+        ks: get(m.specular, "Ks")?,
+        shininess,
+        emission: get(m.emissive, "Ke")?,
+    })
+}
+
+fn triples(v: &[f64]) -> Vec<DVec3> {
+    v.chunks_exact(3)
+        .map(|c| DVec3::new(c[0], c[1], c[2]))
+        .collect()
+}
+
+fn model_mesh(path: &Path, m: &tobj::Mesh, material: u32, use_vn: bool) -> Result<TriMesh> {
+    let positions = triples(&m.positions);
+    if !positions.iter().all(|p| p.is_finite()) {
+        return Err(Error::in_file(
+            path,
+            "a vertex position is not finite (nan or inf)",
+        ));
+    }
+    let indices: Vec<[u32; 3]> = m
+        .indices
+        .chunks_exact(3)
+        .map(|c| [c[0], c[1], c[2]])
+        .collect();
+    let (normals, normal_indices) = if use_vn && m.normal_indices.len() == m.indices.len() {
+        let normals = triples(&m.normals);
+        if !normals.iter().all(|n| n.is_finite()) {
+            return Err(Error::in_file(
+                path,
+                "a vertex normal is not finite (nan or inf)",
+            ));
+        }
+        let ni = m
+            .normal_indices
+            .chunks_exact(3)
+            .map(|c| [c[0], c[1], c[2]])
+            .collect();
+        (normals, ni)
+    } else {
+        (area_weighted_normals(&positions, &indices), indices.clone())
+    };
+    let count = indices.len();
+    Ok(TriMesh {
+        positions,
+        normals,
+        indices,
+        normal_indices,
+        materials: vec![material; count],
+    })
+}
+
+/// Per vertex index, the sum of `(v1 - v0) x (v2 - v0)` over the triangles
+/// that use it: area-weighted, not normalised, no welding.
+pub fn area_weighted_normals(positions: &[DVec3], indices: &[[u32; 3]]) -> Vec<DVec3> {
+    let mut normals = vec![DVec3::ZERO; positions.len()];
+    for t in indices {
+        let [a, b, c] = t.map(|i| positions[i as usize]);
+        let n = (b - a).cross(c - a);
+        for &i in t {
+            normals[i as usize] += n;
+        }
+    }
+    normals
+}
