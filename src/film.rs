@@ -76,9 +76,10 @@ impl Film {
             channel("B", 2),
             channel("A", 3),
         ]));
-        let mut layer_attributes = LayerAttributes::default();
-        layer_attributes.software_name =
-            Some(Text::from(concat!("phongref ", env!("CARGO_PKG_VERSION"))));
+        let layer_attributes = LayerAttributes {
+            software_name: Some(Text::from(concat!("phongref ", env!("CARGO_PKG_VERSION")))),
+            ..LayerAttributes::default()
+        };
         let layer = Layer::new((w, h), layer_attributes, Encoding::SMALL_LOSSLESS, channels);
         let mut image = Image::from_layer(layer);
         for (k, v) in attributes {
@@ -234,6 +235,13 @@ pub fn write_atomic(
         let mut buf = std::io::BufWriter::new(tmp.as_file_mut());
         write(&mut buf).map_err(|e| Error::io(path, e))?;
         buf.flush().map_err(|e| Error::io(path, e))?;
+    }
+    // Temporary files are created private (0600); outputs are ordinary files.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let perms = std::fs::Permissions::from_mode(0o644);
+        std::fs::set_permissions(tmp.path(), perms).map_err(|e| Error::io(path, e))?;
     }
     tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
     Ok(())

@@ -98,6 +98,13 @@ fn scan(path: &Path, text: &str) -> Result<Scan> {
     })
 }
 
+fn plural(what: &str) -> String {
+    match what {
+        "vertex" => "vertices".to_string(),
+        w => format!("{w}s"),
+    }
+}
+
 /// Checks a 1-based (or negative, relative) OBJ index against `count`.
 fn parse_index(
     path: &Path,
@@ -118,7 +125,10 @@ fn parse_index(
         return Err(Error::at_line(
             path,
             line,
-            format!("{what} index {i} is out of range (the file has {count} {what}s)"),
+            format!(
+                "{what} index {i} is out of range (the file has {count} {})",
+                plural(what)
+            ),
         ));
     }
     Ok(Some(resolved))
@@ -141,7 +151,6 @@ pub(super) fn load(
         single_index: false,
         ignore_points: true,
         ignore_lines: true,
-        ..Default::default()
     };
     let (models, mtl) = tobj::load_obj(path, &options)
         .map_err(|e| Error::in_file(path, format!("cannot load the OBJ: {e}")))?;

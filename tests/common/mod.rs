@@ -1,6 +1,6 @@
 //! Helpers shared by the integration tests: rendering scene text, an
 //! independent camera, and the generated OBJ/MTL of `reference/meshes`.
-#![allow(dead_code)]
+#![allow(dead_code, clippy::too_many_arguments)]
 
 use std::path::{Path, PathBuf};
 

@@ -1,0 +1,213 @@
+//! Bad input: every error names the file, the line and the key where they
+//! are known; the CLI exits with status 2 and writes no output file.
+
+mod common;
+
+use std::path::Path;
+use std::process::Command;
+
+use phongref::scene::Scene;
+
+const GOOD: &str = r#"[camera]
+eye = [0.0, 0.0, 5.0]
+look_at = [0.0, 0.0, 0.0]
+up = [0.0, 1.0, 0.0]
+fov_y = 40.0
+width = 16
+height = 16
+near = 0.1
+far = 100.0
+
+[[light]]
+kind = "point"
+position = [1.0, 1.0, 1.0]
+
+[[material]]
+name = "m"
+kd = [0.5, 0.5, 0.5]
+
+[[object]]
+shape = "sphere"
+material = "m"
+"#;
+
+/// Replaces `from` with `to` in the good scene and returns the error text.
+fn error_of(from: &str, to: &str) -> String {
+    assert!(GOOD.contains(from), "test typo: {from}");
+    let src = GOOD.replacen(from, to, 1);
+    match Scene::from_source(Path::new("bad.toml"), &src) {
+        Ok(_) => panic!("accepted: {to}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn the_good_scene_is_good() {
+    Scene::from_source(Path::new("good.toml"), GOOD).unwrap();
+}
+
+#[test]
+fn each_error_names_file_line_and_key() {
+    let cases: &[(&str, &str, &str)] = &[
+        // (replace, with, expected substring of the message)
+        ("fov_y = 40.0", "fov_y = 40.0\nfocal = 3.0", "bad.toml:6: unknown field `focal`"),
+        ("kind = \"point\"", "kind = \"laser\"", "bad.toml:12: unknown variant `laser`"),
+        ("width = 16", "width = \"wide\"", "bad.toml:6: invalid type: string \"wide\""),
+        ("fov_y = 40.0", "fov_y = 180.0", "bad.toml:5: `camera.fov_y`: must be in (0, 180)"),
+        ("width = 16", "width = 0", "bad.toml:6: `camera.width`: must be at least 1"),
+        ("height = 16", "height = 0", "bad.toml:7: `camera.height`: must be at least 1"),
+        ("near = 0.1", "near = -1.0", "bad.toml:8: `camera.near`: must be > 0"),
+        ("far = 100.0", "far = 0.05", "bad.toml:9: `camera.far`: must be greater than near"),
+        ("up = [0.0, 1.0, 0.0]", "up = [0.0, 0.0, -1.0]", "bad.toml:4: `camera.up`: must be non-zero and not parallel"),
+        ("eye = [0.0, 0.0, 5.0]", "eye = [nan, 0.0, 5.0]", "bad.toml:2: `camera.eye`: must be finite"),
+                ("position = [1.0, 1.0, 1.0]", "position = [1.0, 1.0, 1.0]\nattenuation = [0.0, 0.0, 0.0]", "bad.toml:14: `light[0].attenuation`: coefficients must not all be zero"),
+        ("position = [1.0, 1.0, 1.0]", "position = [1.0, 1.0, 1.0]\nattenuation = [1.0, -1.0, 0.0]", "bad.toml:14: `light[0].attenuation`: must be >= 0"),
+        ("position = [1.0, 1.0, 1.0]", "position = [1.0, 1.0, inf]", "bad.toml:13: `light[0].position`: must be finite"),
+        ("position = [1.0, 1.0, 1.0]", "position = [1.0, 1.0, 1.0]\ncutoff = 30.0", "bad.toml:14: `light[0].cutoff`: is not a key of a point light"),
+        ("kind = \"point\"\nposition = [1.0, 1.0, 1.0]", "kind = \"spot\"\nposition = [1.0, 1.0, 1.0]\ndirection = [0.0, -1.0, 0.0]\ncutoff = 95.0", "bad.toml:15: `light[0].cutoff`: must be in (0, 90] degrees, or 180"),
+        ("kind = \"point\"\nposition = [1.0, 1.0, 1.0]", "kind = \"spot\"\nposition = [1.0, 1.0, 1.0]\ndirection = [0.0, 0.0, 0.0]", "bad.toml:14: `light[0].direction`: must be a non-zero vector"),
+        ("kind = \"point\"\nposition = [1.0, 1.0, 1.0]", "kind = \"directional\"", "bad.toml:11: `light[0].direction`: is required for a directional light"),
+        ("kd = [0.5, 0.5, 0.5]", "kd = [0.5, 0.5, 0.5]\nshininess = -2.0", "bad.toml:18: `material[0].shininess`: must be >= 0"),
+        ("material = \"m\"", "material = \"gold\"", "bad.toml:21: `object[0].material`: no [[material]] is named `gold`"),
+        ("shape = \"sphere\"", "shape = \"sphere\"\nradius = 0.0", "bad.toml:21: `object[0].radius`: must be a finite number > 0"),
+        ("shape = \"sphere\"", "shape = \"sphere\"\nsize = [1.0, 1.0]", "bad.toml:21: `object[0].size`: is not a key of a sphere object"),
+        ("shape = \"sphere\"", "shape = \"sphere\"\nscale = [1.0, 2.0, 1.0]", "bad.toml:21: `object[0].scale`: an analytic sphere takes a uniform scale only"),
+        ("shape = \"sphere\"", "shape = \"sphere\"\nscale = 0.0", "bad.toml:21: `object[0].scale`: must not be zero"),
+        ("shape = \"sphere\"", "mesh = \"nowhere.obj\"", "nowhere.obj: No such file"),
+        ("[[material]]", "[render]\nsamples_per_pixel = 3\n\n[[material]]", "bad.toml:16: `render.samples_per_pixel`: must be a square"),
+        ("[[material]]", "[render]\nmodel = \"cook\"\n\n[[material]]", "bad.toml:16: unknown variant `cook`"),
+        ("fov_y = 40.0", "fov_y = = 40.0", "bad.toml:5: extra `=`"),
+    ];
+    for (from, to, expected) in cases {
+        let e = error_of(from, to);
+        assert!(
+            e.contains(expected),
+            "for {to:?}:\n  got      {e}\n  expected {expected}"
+        );
+    }
+    // The oversized image is refused by name, before any allocation.
+    assert!(
+        error_of("width = 16\nheight = 16", "width = 100000\nheight = 100000")
+            .contains("exceeds the limit")
+    );
+}
+
+#[test]
+fn bad_obj_indices_name_the_line() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("m.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 9\n",
+    )
+    .unwrap();
+    let src = GOOD.replace("shape = \"sphere\"", "mesh = \"m.obj\"");
+    let e = Scene::from_source(&dir.path().join("s.toml"), &src)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("m.obj:5: vertex index 9 is out of range (the file has 3 vertices)"),
+        "{e}"
+    );
+    std::fs::write(
+        dir.path().join("m.obj"),
+        "v 0 0 0\nv 1 0 nan\nv 0 1 0\nf 1 2 3\n",
+    )
+    .unwrap();
+    let e = Scene::from_source(&dir.path().join("s.toml"), &src)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("not finite"), "{e}");
+}
+
+#[test]
+fn json_scenes_are_accepted_and_their_errors_located() {
+    let json = r#"{"camera": {"eye": [0, 0, 5], "look_at": [0, 0, 0], "up": [0, 1, 0], "fov_y": 40,
+ "width": 8, "height": 8, "near": 0.1, "far": 10},
+ "object": [{"shape": "sphere", "colour": 1}]}"#;
+    let e = Scene::from_source(Path::new("s.json"), json)
+        .unwrap_err()
+        .to_string();
+    assert!(e.starts_with("s.json:3: unknown field `colour`"), "{e}");
+    let ok = json.replace(", \"colour\": 1", "");
+    let scene = Scene::from_source(Path::new("s.json"), &ok).unwrap();
+    assert_eq!(scene.camera.width, 8);
+}
+
+fn phongref(args: &[&str]) -> (i32, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_phongref"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).to_string(),
+    )
+}
+
+#[test]
+fn cli_exits_2_and_writes_nothing_on_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("bad.toml");
+    std::fs::write(
+        &scene,
+        GOOD.replace("fov_y = 40.0", "fov_y = 40.0\nfocal = 1.0"),
+    )
+    .unwrap();
+    let exr = dir.path().join("o.exr");
+    let png = dir.path().join("o.png");
+    let (code, err) = phongref(&[
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        exr.to_str().unwrap(),
+        "--png",
+        png.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("bad.toml:6: unknown field `focal`"), "{err}");
+    assert!(!exr.exists() && !png.exists());
+    // A missing scene file.
+    let (code, err) = phongref(&[
+        "render",
+        "/nonexistent/scene.toml",
+        "-o",
+        exr.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("/nonexistent/scene.toml"), "{err}");
+    // An output that is a directory, and one that is the input itself.
+    std::fs::write(&scene, GOOD).unwrap();
+    let (code, err) = phongref(&[
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("is a directory"), "{err}");
+    let (code, err) = phongref(&[
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        scene.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("overwrite the input"), "{err}");
+    // A good render leaves exactly the two outputs, and no temporary files.
+    let (code, err) = phongref(&[
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        exr.to_str().unwrap(),
+        "--png",
+        png.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let mut names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["bad.toml", "o.exr", "o.png"]);
+}

@@ -1,0 +1,152 @@
+//! Every reference scene against its small golden EXR (PHONGREF_BLESS=1
+//! rewrites them), and the image-file contract: channels, coverage,
+//! header attributes, PNG quantisation; identical bits on 1 and 2 threads.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use phongref::film::{to_u8, Film};
+use phongref::pipeline::{exr_attributes, Prepared};
+use phongref::raycast::RenderOptions;
+
+fn reference_scenes() -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(common::reference_dir())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    v.sort();
+    v
+}
+
+fn render_file(path: &Path) -> (Film, Prepared) {
+    let prepared = Prepared::load(path, false).unwrap();
+    let film = prepared.render(&RenderOptions::default(), &|_| {}).0;
+    (film, prepared)
+}
+
+/// Goldens are f32 EXRs of f64 renders: across platforms libm may differ in
+/// the last bits, so compare within 1e-5 absolute, with the image's own
+/// coverage identical.
+#[test]
+fn reference_scenes_match_golden_images() {
+    let scenes = reference_scenes();
+    assert!(
+        scenes.len() >= 7,
+        "the issue asks for at least 7 reference scenes"
+    );
+    for scene in scenes {
+        let name = scene.file_stem().unwrap().to_string_lossy().to_string();
+        let (film, prepared) = render_file(&scene);
+        assert!(
+            film.width <= 256 && film.height <= 256,
+            "{name}: goldens stay small"
+        );
+        let golden = common::reference_dir()
+            .join("golden")
+            .join(format!("{name}.exr"));
+        if std::env::var_os("PHONGREF_BLESS").is_some() {
+            film.write_exr(&golden, &exr_attributes(&prepared.scene, "golden"))
+                .unwrap();
+        }
+        let expected = Film::read_exr(&golden)
+            .unwrap_or_else(|e| panic!("{name}: {e} (bless with PHONGREF_BLESS=1)"));
+        assert_eq!(
+            (expected.width, expected.height),
+            (film.width, film.height),
+            "{name}"
+        );
+        assert_eq!(expected.alpha, film.alpha, "{name}: coverage");
+        let worst = expected
+            .rgb
+            .iter()
+            .zip(&film.rgb)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max);
+        assert!(
+            worst <= 1e-5,
+            "{name}: max difference {worst} from the golden image"
+        );
+    }
+}
+
+#[test]
+fn same_bits_on_one_and_two_threads() {
+    for scene in reference_scenes() {
+        let run = |threads| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| render_file(&scene).0)
+        };
+        let (a, b) = (run(1), run(2));
+        let bits = |f: &Film| {
+            f.rgb
+                .iter()
+                .chain(&f.alpha)
+                .map(|x| x.to_bits())
+                .collect::<Vec<_>>()
+        };
+        assert!(
+            bits(&a) == bits(&b),
+            "{}: images differ between 1 and 2 threads",
+            scene.display()
+        );
+    }
+}
+
+#[test]
+fn exr_holds_raw_values_coverage_and_header() {
+    let scene = common::reference_dir().join("single_sphere.toml");
+    let (film, prepared) = render_file(&scene);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("s.exr");
+    film.write_exr(&path, &exr_attributes(&prepared.scene, "opts"))
+        .unwrap();
+    let back = Film::read_exr(&path).unwrap();
+    assert_eq!(back, film, "EXR round trip is exact (f32)");
+    assert_eq!(back.coverage(0, 0), 0.0);
+    assert_eq!(back.coverage(64, 64), 1.0);
+    let attrs = Film::read_exr_attributes(&path).unwrap();
+    assert_eq!(attrs["phongref:version"], env!("CARGO_PKG_VERSION"));
+    assert_eq!(attrs["phongref:options"], "opts");
+    let bytes = std::fs::read(&scene).unwrap();
+    use sha2::Digest;
+    let digest: String = sha2::Sha256::digest(&bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    assert_eq!(attrs["phongref:scene_sha256"], digest);
+}
+
+#[test]
+fn png_quantisation_follows_the_contract() {
+    // floor(255 * clamp(v, 0, 1) + 0.5), no gamma.
+    for (v, q) in [
+        (0.0, 0),
+        (-1.0, 0),
+        (1.0, 255),
+        (7.0, 255),
+        (0.5, 128),
+        (0.499, 127),
+        (1.0 / 255.0, 1),
+    ] {
+        assert_eq!(to_u8(v, false), q, "v = {v}");
+    }
+    // sRGB: 0.5 linear encodes to 0.7354 -> 188.
+    assert_eq!(to_u8(0.5, true), 188);
+    assert_eq!(
+        to_u8(0.002, true),
+        (255.0f32 * 0.002 * 12.92 + 0.5).floor() as u8
+    );
+    let mut film = Film::new(2, 1);
+    film.set(0, 0, [0.25, 0.5, 1.5], 1.0);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("p.png");
+    film.write_png(&path, false).unwrap();
+    let img = image::open(&path).unwrap().to_rgb8();
+    assert_eq!(img.get_pixel(0, 0).0, [64, 128, 255]);
+    assert_eq!(img.get_pixel(1, 0).0, [0, 0, 0]);
+}
