@@ -73,6 +73,7 @@ attenuation = [0.0, 0.0, 1.0]"#
         let film = render_with(&src, Some(n), None);
         errors.push(((film.pixel(16, 16)[0] as f64) - exact).abs());
     }
+    eprintln!("disk light, centre pixel: |error| at 1..1024 samples = {errors:?}");
     // Converged at 1024 stratified samples (the integrand is smooth).
     assert!(errors[5] < 2e-4 * exact, "errors {errors:?}, exact {exact}");
     // The error falls as samples grow.
