@@ -10,7 +10,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use phongref::error::{Error, Result};
 use phongref::pipeline::{exr_attributes, Prepared};
-use phongref::raycast::RenderOptions;
+use phongref::raycast::{Precision, RenderOptions};
 
 #[derive(Parser)]
 #[command(
@@ -67,6 +67,15 @@ struct RenderArgs {
     /// Samples per area light (overrides the scene).
     #[arg(long)]
     light_samples: Option<u32>,
+    /// Precision of the lighting evaluation: f64 (the reference) or f32.
+    #[arg(long, value_enum, default_value = "f64")]
+    precision: PrecisionArg,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum PrecisionArg {
+    F64,
+    F32,
 }
 
 fn main() -> ExitCode {
@@ -173,7 +182,12 @@ fn same_file(a: &Path, b: &Path) -> bool {
 
 fn render(args: RenderArgs) -> Result<()> {
     let (exr, png) = outputs(&args.scene, &args.out)?;
+    let precision = match args.precision {
+        PrecisionArg::F64 => Precision::F64,
+        PrecisionArg::F32 => Precision::F32,
+    };
     let options = RenderOptions {
+        precision,
         no_shadows: args.no_shadows,
         light_samples: args.light_samples,
         samples_per_pixel: args.spp,
@@ -195,14 +209,7 @@ fn render(args: RenderArgs) -> Result<()> {
             Ok((prepared, film, stats, start.elapsed().as_secs_f64()))
         })
         .and_then(|(r, n)| r.map(|r| (r, n)))?;
-    let described = format!(
-        "render shadows={} tessellate={} spp={} light_samples={} precision=f64",
-        prepared.scene.render.shadows && !args.no_shadows,
-        args.tessellate,
-        args.spp.unwrap_or(prepared.scene.render.samples_per_pixel),
-        args.light_samples
-            .map_or("scene".to_string(), |n| n.to_string()),
-    );
+    let described = format!("render tessellate={} {}", args.tessellate, options.describe(&prepared.scene));
     film.write_exr(&exr, &exr_attributes(&prepared.scene, &described))?;
     if let Some(png) = &png {
         film.write_png(png, args.out.srgb)?;

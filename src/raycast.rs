@@ -12,21 +12,52 @@ use rayon::prelude::*;
 use crate::accel::{offset_origin, Accel, Hit, Prim, Ray64};
 use crate::film::Film;
 use crate::geometry::Geometry;
-use crate::light::{Incident, Light};
-use crate::lighting::{shade, Environment, ShadingPoint};
-use crate::real::V3;
+use crate::light::Light;
+use crate::lighting::{shade, Environment, Material, ShadingPoint};
+use crate::real::{Real, V3};
 use crate::sampling::{light_uv, pixel_offset};
 use crate::scene::Scene;
+
+/// The floating-point type the lighting equation is evaluated in.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    /// Double precision: the reference.
+    #[default]
+    F64,
+    /// Single precision, as a GPU shader evaluates it: the same generic code
+    /// instantiated for f32, fed the f64 hit rounded to f32.
+    F32,
+}
 
 /// Choices that override the scene for one render.
 #[derive(Clone, Debug, Default)]
 pub struct RenderOptions {
+    /// The precision of the lighting evaluation (`--precision`).
+    pub precision: Precision,
     /// Force shadows off (`--no-shadows`).
     pub no_shadows: bool,
     /// Override every area light's sample count (`--light-samples`).
     pub light_samples: Option<u32>,
     /// Override samples per pixel (`--spp`).
     pub samples_per_pixel: Option<u32>,
+}
+
+impl RenderOptions {
+    /// The effective settings in words, for the EXR header:
+    /// `shadows=true spp=1 light_samples=scene precision=f64`.
+    pub fn describe(&self, scene: &Scene) -> String {
+        format!(
+            "shadows={} spp={} light_samples={} precision={}",
+            scene.render.shadows && !self.no_shadows,
+            self.samples_per_pixel.unwrap_or(scene.render.samples_per_pixel),
+            self.light_samples.map_or("scene".to_string(), |n| n.to_string()),
+            match self.precision {
+                Precision::F64 => "f64",
+                Precision::F32 => "f32",
+            }
+        )
+    }
 }
 
 /// Counts from one render.
@@ -44,6 +75,9 @@ pub struct RayCaster<'a> {
     geometry: &'a Geometry,
     accel: &'a Accel,
     lights: Vec<Light<f64>>,
+    lights_f32: Vec<Light<f32>>,
+    materials_f32: Vec<Material<f32>>,
+    precision: Precision,
     shadows: bool,
     spp: u32,
 }
@@ -79,11 +113,14 @@ impl<'a> RayCaster<'a> {
                 },
                 ..*l
             })
-            .collect();
+            .collect::<Vec<_>>();
         RayCaster {
             scene,
             geometry,
             accel,
+            lights_f32: lights.iter().map(Light::cast).collect(),
+            materials_f32: scene.materials.iter().map(Material::cast).collect(),
+            precision: options.precision,
             lights,
             shadows: scene.render.shadows && !options.no_shadows,
             spp: options
@@ -194,45 +231,67 @@ impl<'a> RayCaster<'a> {
         }
     }
 
-    fn shade_hit(
+    fn shade_hit(&self, ray: &Ray64, hit: &Hit, pixel: u64, ps: u32, shadow_rays: &mut u64) -> V3<f64> {
+        let surf = self.surface(ray, hit);
+        let m = surf.material as usize;
+        match self.precision {
+            Precision::F64 => {
+                let material = &self.scene.materials[m];
+                self.shade_in(&surf, &self.lights, material, pixel, ps, shadow_rays)
+            }
+            Precision::F32 => {
+                let material = &self.materials_f32[m];
+                self.shade_in(&surf, &self.lights_f32, material, pixel, ps, shadow_rays)
+                    .cast()
+            }
+        }
+    }
+
+    /// The lighting equation at `surf` in precision `R`; shadow rays are
+    /// traced in f64 whatever `R` is.
+    fn shade_in<R: Real>(
         &self,
-        ray: &Ray64,
-        hit: &Hit,
+        surf: &Surface,
+        lights: &[Light<R>],
+        material: &Material<R>,
         pixel: u64,
         ps: u32,
         shadow_rays: &mut u64,
-    ) -> V3<f64> {
-        let surf = self.surface(ray, hit);
+    ) -> V3<R> {
+        let sp = ShadingPoint {
+            p: surf.sp.p.cast(),
+            n: surf.sp.n.cast(),
+            v: surf.sp.v.cast(),
+        };
         let env = Environment {
-            lights: &self.lights,
-            ambient: self.scene.render.ambient,
+            lights,
+            ambient: self.scene.render.ambient.cast(),
             model: self.scene.render.model,
         };
-        let material = &self.scene.materials[surf.material as usize];
-        let lights = &self.lights;
         shade(
-            &surf.sp,
+            &sp,
             material,
             &env,
-            |li, s| light_uv(pixel, ps, li, s, lights[li].samples),
+            |li, s| light_uv(pixel, ps, li, s, lights[li].samples).map(R::of),
             |_, inc| {
                 if !self.shadows {
-                    return 1.0;
+                    return R::one();
                 }
                 *shadow_rays += 1;
-                self.visible(&surf, inc)
+                let l = DVec3::from(inc.dir.to_f64());
+                R::of(self.visible(surf, l, inc.dist.to_f64()))
             },
         )
     }
 
-    /// 1 if nothing blocks the segment from the surface to the light.
-    fn visible(&self, surf: &Surface, inc: &Incident<f64>) -> f64 {
-        let l = DVec3::from(inc.dir.to_f64());
+    /// 1 if nothing blocks the segment from the surface along the unit `l`
+    /// to the light at distance `dist`.
+    fn visible(&self, surf: &Surface, l: DVec3, dist: f64) -> f64 {
         let ng = surf.ng_toward_viewer;
         let side = if ng.dot(l) >= 0.0 { ng } else { -ng };
         let origin = offset_origin(DVec3::from(surf.sp.p.to_f64()), side);
-        let dist = if inc.dist.is_finite() {
-            (DVec3::from(surf.sp.p.to_f64()) + l * inc.dist - origin).length()
+        let dist = if dist.is_finite() {
+            (DVec3::from(surf.sp.p.to_f64()) + l * dist - origin).length()
         } else {
             f64::INFINITY
         };
