@@ -11,6 +11,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use phongref::error::{Error, Result};
 use phongref::pipeline::{exr_attributes, Prepared};
 use phongref::raycast::{Precision, RenderOptions};
+use phongref::scene::Terminator;
 
 #[derive(Parser)]
 #[command(
@@ -70,6 +71,17 @@ struct RenderArgs {
     /// Precision of the lighting evaluation: f64 (the reference) or f32.
     #[arg(long, value_enum, default_value = "f64")]
     precision: PrecisionArg,
+    /// Shadow-terminator method, overriding `render.terminator`: `hanika`
+    /// lifts shadow-ray origins of smooth-shaded triangles; `none` is the
+    /// contract's plain shadow ray.
+    #[arg(long, value_enum)]
+    terminator: Option<TerminatorArg>,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum TerminatorArg {
+    None,
+    Hanika,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -191,6 +203,10 @@ fn render(args: RenderArgs) -> Result<()> {
         no_shadows: args.no_shadows,
         light_samples: args.light_samples,
         samples_per_pixel: args.spp,
+        terminator: args.terminator.map(|t| match t {
+            TerminatorArg::None => Terminator::None,
+            TerminatorArg::Hanika => Terminator::Hanika,
+        }),
     };
     if let Some(spp) = args.spp {
         let k = (spp as f64).sqrt().round() as u32;

@@ -16,7 +16,7 @@ use crate::light::Light;
 use crate::lighting::{shade, Environment, Material, ShadingPoint};
 use crate::real::{Real, V3};
 use crate::sampling::{light_uv, pixel_offset};
-use crate::scene::Scene;
+use crate::scene::{Scene, Terminator};
 
 /// The floating-point type the lighting equation is evaluated in.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
@@ -41,6 +41,8 @@ pub struct RenderOptions {
     pub light_samples: Option<u32>,
     /// Override samples per pixel (`--spp`).
     pub samples_per_pixel: Option<u32>,
+    /// Override the shadow-terminator method (`--terminator`).
+    pub terminator: Option<Terminator>,
 }
 
 impl RenderOptions {
@@ -48,14 +50,15 @@ impl RenderOptions {
     /// `shadows=true spp=1 light_samples=scene precision=f64`.
     pub fn describe(&self, scene: &Scene) -> String {
         format!(
-            "shadows={} spp={} light_samples={} precision={}",
+            "shadows={} spp={} light_samples={} precision={} terminator={:?}",
             scene.render.shadows && !self.no_shadows,
             self.samples_per_pixel.unwrap_or(scene.render.samples_per_pixel),
             self.light_samples.map_or("scene".to_string(), |n| n.to_string()),
             match self.precision {
                 Precision::F64 => "f64",
                 Precision::F32 => "f32",
-            }
+            },
+            self.terminator.unwrap_or(scene.render.terminator),
         )
     }
 }
@@ -78,6 +81,7 @@ pub struct RayCaster<'a> {
     lights_f32: Vec<Light<f32>>,
     materials_f32: Vec<Material<f32>>,
     precision: Precision,
+    terminator: Terminator,
     shadows: bool,
     spp: u32,
 }
@@ -91,6 +95,9 @@ struct Surface {
     sp: ShadingPoint<f64>,
     /// Unit geometric normal on the side the ray came from.
     ng_toward_viewer: DVec3,
+    /// Where shadow rays start (before the offset): the hit point, or its
+    /// lift with the terminator method.
+    shadow_from: DVec3,
     material: u32,
     prim: Prim,
 }
@@ -121,6 +128,7 @@ impl<'a> RayCaster<'a> {
             lights_f32: lights.iter().map(Light::cast).collect(),
             materials_f32: scene.materials.iter().map(Material::cast).collect(),
             precision: options.precision,
+            terminator: options.terminator.unwrap_or(scene.render.terminator),
             lights,
             shadows: scene.render.shadows && !options.no_shadows,
             spp: options
@@ -194,31 +202,36 @@ impl<'a> RayCaster<'a> {
 
     fn surface(&self, ray: &Ray64, hit: &Hit) -> Surface {
         let g = self.geometry;
-        let (p, ng, ns, material) = match hit.prim {
+        let two_sided = self.scene.render.two_sided;
+        let (p, ng, ns, material, lifted) = match hit.prim {
             Prim::Triangle(i) => {
                 let tri = &g.triangles[i as usize];
                 let [b0, b1, b2] = hit.bary;
                 let p = tri.p[0] * b0 + tri.p[1] * b1 + tri.p[2] * b2;
-                let ng = tri.cross().normalize();
+                // A triangle that was hit has a non-zero area; the fallback
+                // only guards against underflow.
+                let ng = tri.cross().try_normalize().unwrap_or(-ray.dir);
                 let ns = (tri.n[0] * b0 + tri.n[1] * b1 + tri.n[2] * b2)
                     .try_normalize()
                     .unwrap_or(ng);
-                (p, ng, ns, tri.material)
+                let flip = two_sided && ng.dot(ray.dir) > 0.0;
+                let lifted = match self.terminator {
+                    Terminator::None => p,
+                    Terminator::Hanika => hanika_lift(tri, hit.bary, p, flip),
+                };
+                (p, ng, ns, tri.material, lifted)
             }
             Prim::Sphere(i) => {
                 let s = &g.spheres[i as usize];
                 let on = ray.origin + ray.dir * hit.t;
                 // Re-project onto the surface: removes the error of o + t d.
                 let ng = (on - s.center).normalize();
-                (s.center + ng * s.radius, ng, ng, s.material)
+                let p = s.center + ng * s.radius;
+                (p, ng, ng, s.material, p)
             }
         };
         let back = ng.dot(ray.dir) > 0.0;
-        let n = if back && self.scene.render.two_sided {
-            -ns
-        } else {
-            ns
-        };
+        let n = if back && two_sided { -ns } else { ns };
         Surface {
             sp: ShadingPoint {
                 p: V3::from_dvec(p),
@@ -226,6 +239,7 @@ impl<'a> RayCaster<'a> {
                 v: V3::from_dvec(-ray.dir),
             },
             ng_toward_viewer: if back { -ng } else { ng },
+            shadow_from: lifted,
             material,
             prim: hit.prim,
         }
@@ -289,7 +303,7 @@ impl<'a> RayCaster<'a> {
     fn visible(&self, surf: &Surface, l: DVec3, dist: f64) -> f64 {
         let ng = surf.ng_toward_viewer;
         let side = if ng.dot(l) >= 0.0 { ng } else { -ng };
-        let origin = offset_origin(DVec3::from(surf.sp.p.to_f64()), side);
+        let origin = offset_origin(surf.shadow_from, side);
         let dist = if dist.is_finite() {
             (DVec3::from(surf.sp.p.to_f64()) + l * dist - origin).length()
         } else {
@@ -307,6 +321,25 @@ impl<'a> RayCaster<'a> {
             1.0
         }
     }
+}
+
+/// Hanika's shadow-terminator lift: the hit point moved, per vertex, onto
+/// the tangent plane of that vertex's (unit) normal where it lies below it,
+/// and blended barycentrically. Points above every tangent plane stay put.
+fn hanika_lift(tri: &crate::geometry::Triangle, bary: [f64; 3], p: DVec3, flip: bool) -> DVec3 {
+    let mut lifted = p;
+    for k in 0..3 {
+        let Some(mut n) = tri.n[k].try_normalize() else {
+            continue;
+        };
+        if flip {
+            n = -n;
+        }
+        let d = p - tri.p[k];
+        let below = d.dot(n).min(0.0);
+        lifted -= n * (below * bary[k]);
+    }
+    lifted
 }
 
 /// Rounds to f32, saturating at the largest finite f32 (EXR receives no

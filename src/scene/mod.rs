@@ -24,6 +24,20 @@ use crate::real::V3;
 
 pub use obj::{TriMesh, NO_MATERIAL};
 
+/// Where shadow rays of smooth-shaded triangles start.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Terminator {
+    /// At the hit point (the contract's plain shadow ray).
+    #[default]
+    None,
+    /// At the hit point lifted onto the smooth surface the vertex normals
+    /// imply (Hanika, "Hacking the Shadow Terminator", Ray Tracing Gems II,
+    /// ch. 4): removes the faceted shadow band near the terminator of coarse
+    /// smooth-shaded meshes.
+    Hanika,
+}
+
 /// The `[render]` settings, defaults applied.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Render {
@@ -39,6 +53,8 @@ pub struct Render {
     pub ambient: V3<f64>,
     /// The colour of pixels that hit nothing.
     pub background: V3<f64>,
+    /// The shadow-terminator method (`render.terminator`, default none).
+    pub terminator: Terminator,
 }
 
 /// How an analytic sphere is turned into triangles for the rasterizer.

@@ -54,6 +54,8 @@ pub struct RenderDef {
     pub two_sided: bool,
     pub ambient: [f64; 3],
     pub background: [f64; 3],
+    /// phongref's addition: the opt-in shadow-terminator method.
+    pub terminator: crate::scene::Terminator,
 }
 
 impl Default for RenderDef {
@@ -65,6 +67,7 @@ impl Default for RenderDef {
             two_sided: true,
             ambient: [0.0; 3],
             background: [0.0; 3],
+            terminator: crate::scene::Terminator::None,
         }
     }
 }

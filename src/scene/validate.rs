@@ -204,6 +204,7 @@ fn render(ctx: &Ctx, r: &RenderDef) -> Result<Render> {
         two_sided: r.two_sided,
         ambient: V3::of(r.ambient),
         background: V3::of(r.background),
+        terminator: r.terminator,
     })
 }
 
