@@ -225,7 +225,11 @@ fn render(args: RenderArgs) -> Result<()> {
             Ok((prepared, film, stats, start.elapsed().as_secs_f64()))
         })
         .and_then(|(r, n)| r.map(|r| (r, n)))?;
-    let described = format!("render tessellate={} {}", args.tessellate, options.describe(&prepared.scene));
+    let described = format!(
+        "render tessellate={} {}",
+        args.tessellate,
+        options.describe(&prepared.scene)
+    );
     film.write_exr(&exr, &exr_attributes(&prepared.scene, &described))?;
     if let Some(png) = &png {
         film.write_png(png, args.out.srgb)?;

@@ -52,8 +52,10 @@ impl RenderOptions {
         format!(
             "shadows={} spp={} light_samples={} precision={} terminator={:?}",
             scene.render.shadows && !self.no_shadows,
-            self.samples_per_pixel.unwrap_or(scene.render.samples_per_pixel),
-            self.light_samples.map_or("scene".to_string(), |n| n.to_string()),
+            self.samples_per_pixel
+                .unwrap_or(scene.render.samples_per_pixel),
+            self.light_samples
+                .map_or("scene".to_string(), |n| n.to_string()),
             match self.precision {
                 Precision::F64 => "f64",
                 Precision::F32 => "f32",
@@ -245,7 +247,14 @@ impl<'a> RayCaster<'a> {
         }
     }
 
-    fn shade_hit(&self, ray: &Ray64, hit: &Hit, pixel: u64, ps: u32, shadow_rays: &mut u64) -> V3<f64> {
+    fn shade_hit(
+        &self,
+        ray: &Ray64,
+        hit: &Hit,
+        pixel: u64,
+        ps: u32,
+        shadow_rays: &mut u64,
+    ) -> V3<f64> {
         let surf = self.surface(ray, hit);
         let m = surf.material as usize;
         match self.precision {
@@ -328,16 +337,15 @@ impl<'a> RayCaster<'a> {
 /// and blended barycentrically. Points above every tangent plane stay put.
 fn hanika_lift(tri: &crate::geometry::Triangle, bary: [f64; 3], p: DVec3, flip: bool) -> DVec3 {
     let mut lifted = p;
-    for k in 0..3 {
-        let Some(mut n) = tri.n[k].try_normalize() else {
+    for ((vertex, normal), weight) in tri.p.iter().zip(tri.n).zip(bary) {
+        let Some(mut n) = normal.try_normalize() else {
             continue;
         };
         if flip {
             n = -n;
         }
-        let d = p - tri.p[k];
-        let below = d.dot(n).min(0.0);
-        lifted -= n * (below * bary[k]);
+        let below = (p - *vertex).dot(n).min(0.0);
+        lifted -= n * (below * weight);
     }
     lifted
 }

@@ -22,7 +22,7 @@ use crate::light::Light;
 use crate::lighting::{Material, Model};
 use crate::real::V3;
 
-pub use obj::{TriMesh, NO_MATERIAL};
+pub use obj::{area_weighted_normals, TriMesh, NO_MATERIAL};
 
 /// Where shadow rays of smooth-shaded triangles start.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]

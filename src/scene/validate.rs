@@ -19,6 +19,12 @@ use crate::real::V3;
 /// buffer is allocated (16384 x 16384).
 pub const MAX_PIXELS: u64 = 1 << 28;
 
+/// The largest coordinate magnitude of the camera and of any geometry in
+/// world space. The BVH is single precision: beyond about 1e19 its box
+/// surface areas overflow f32, and well before that f32 cannot place a
+/// primitive; 1e15 leaves margin for both.
+pub const MAX_COORDINATE: f64 = 1e15;
+
 /// Default samples for an area light.
 const AREA_SAMPLES: u32 = 16;
 
@@ -163,6 +169,14 @@ fn camera(ctx: &Ctx, c: &CameraDef) -> Result<Camera> {
     }
     if c.far <= c.near {
         return Err(ctx.err(&p("far"), "must be greater than near"));
+    }
+    for (k, v) in [("eye", c.eye), ("look_at", c.look_at)] {
+        if v.iter().any(|x| x.abs() > MAX_COORDINATE) {
+            return Err(ctx.err(
+                &p(k),
+                format!("coordinates must lie within +-{MAX_COORDINATE:e}"),
+            ));
+        }
     }
     let forward = DVec3::from(c.look_at) - DVec3::from(c.eye);
     let Some(forward) = forward.try_normalize() else {
@@ -479,12 +493,47 @@ fn object(
             return Err(ctx.err(&p("scale"), "an analytic sphere takes a uniform scale only"));
         }
     }
-    Ok(Object {
+    let object = Object {
         shape,
         transform,
         smooth,
         material,
-    })
+    };
+    let reach = world_reach(&object);
+    // NaN-safe: a NaN reach (impossible after the finiteness checks) fails.
+    if reach.is_nan() || reach > MAX_COORDINATE {
+        return Err(ctx.err(
+            &[key("object"), Step::Index(i)],
+            format!("the object reaches {reach:e} from the origin; geometry must lie within +-{MAX_COORDINATE:e}"),
+        ));
+    }
+    Ok(object)
+}
+
+/// The largest world-space coordinate magnitude an object can reach
+/// (its object-space bounding box transformed, corners included).
+fn world_reach(object: &Object) -> f64 {
+    let (lo, hi) = match &object.shape {
+        Shape::Mesh(m) => m.positions.iter().fold(
+            (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        ),
+        Shape::Sphere { center, radius, .. } => (*center - *radius, *center + *radius),
+        Shape::Plane { center, size, .. } => {
+            let r = size[0].max(size[1]);
+            (*center - r, *center + r)
+        }
+    };
+    let mut reach: f64 = 0.0;
+    for k in 0..8 {
+        let corner = DVec3::new(
+            if k & 1 == 0 { lo.x } else { hi.x },
+            if k & 2 == 0 { lo.y } else { hi.y },
+            if k & 4 == 0 { lo.z } else { hi.z },
+        );
+        reach = reach.max(object.transform.point(corner).abs().max_element());
+    }
+    reach
 }
 
 fn transform(ctx: &Ctx, i: usize, o: &ObjectDef) -> Result<Transform> {
