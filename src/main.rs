@@ -175,14 +175,23 @@ fn outputs(scene: &Path, out: &OutputArgs) -> Result<(PathBuf, Option<PathBuf>)>
     };
     for p in std::iter::once(&exr).chain(png.iter()) {
         phongref::film::check_output(p)?;
-        if same_file(p, scene) {
+        not_an_input(p, std::iter::once(scene))?;
+    }
+    Ok((exr, png))
+}
+
+/// Refuses an output path that names one of the inputs.
+fn not_an_input<'a>(output: &Path, inputs: impl IntoIterator<Item = &'a Path>) -> Result<()> {
+    for input in inputs {
+        if same_file(output, input) {
             return Err(Error::Usage(format!(
-                "{}: the output would overwrite the input scene",
-                p.display()
+                "{}: the output would overwrite the input {}",
+                output.display(),
+                input.display()
             )));
         }
     }
-    Ok((exr, png))
+    Ok(())
 }
 
 fn same_file(a: &Path, b: &Path) -> bool {
@@ -217,6 +226,9 @@ fn render(args: RenderArgs) -> Result<()> {
     let ((prepared, film, stats, render_s), threads) =
         with_threads(args.out.threads, || -> Result<_> {
             let prepared = Prepared::load(&args.scene, args.tessellate)?;
+            for out in std::iter::once(&exr).chain(png.iter()) {
+                not_an_input(out, prepared.scene.input_files())?;
+            }
             let cam = &prepared.scene.camera;
             let progress = Progress::new(cam.width as u64 * cam.height as u64);
             let start = Instant::now();

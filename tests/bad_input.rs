@@ -211,3 +211,112 @@ fn cli_exits_2_and_writes_nothing_on_bad_input() {
     names.sort();
     assert_eq!(names, ["bad.toml", "o.exr", "o.png"]);
 }
+
+#[test]
+fn outputs_never_overwrite_inputs_and_failures_leave_existing_files_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("m.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    let scene = d.join("s.toml");
+    std::fs::write(
+        &scene,
+        GOOD.replace("shape = \"sphere\"", "mesh = \"m.obj\""),
+    )
+    .unwrap();
+    // The EXR would overwrite the mesh: refused, mesh intact.
+    let (code, err) = phongref(&[
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        d.join("m.obj").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("would overwrite the input") && err.contains("m.obj"),
+        "{err}"
+    );
+    assert!(std::fs::read_to_string(d.join("m.obj"))
+        .unwrap()
+        .starts_with("v 0 0 0"));
+    // An existing output survives a failed run untouched.
+    let out = d.join("keep.exr");
+    std::fs::write(&out, b"previous").unwrap();
+    std::fs::write(d.join("bad.toml"), "[camera]\n").unwrap();
+    let (code, err) = phongref(&[
+        "render",
+        d.join("bad.toml").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("bad.toml") && err.contains("missing field"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(&out).unwrap(), b"previous");
+    // A scene path that is a folder, a scene that is not UTF-8, an output
+    // whose folder is a file.
+    let (code, err) = phongref(&["render", d.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    std::fs::write(d.join("latin1.toml"), b"# caf\xe9\n").unwrap();
+    let (code, err) = phongref(&[
+        "render",
+        d.join("latin1.toml").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("latin1.toml: the scene file is not valid UTF-8"),
+        "{err}"
+    );
+    let (code, err) = phongref(&[
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        d.join("m.obj/x.exr").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("m.obj/x.exr") || err.contains("m.obj"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(&out).unwrap(), b"previous");
+    let leftovers: Vec<_> = std::fs::read_dir(d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+        .filter(|n| n.starts_with(".phongref-"))
+        .collect();
+    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+}
+
+#[test]
+fn an_interrupted_render_leaves_the_previous_output_untouched() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // Big enough to take a while: 2048 x 2048 at 16 samples per pixel.
+    let slow = GOOD
+        .replace("width = 16", "width = 2048")
+        .replace("height = 16", "height = 2048")
+        .replace("[[light]]", "[render]\nsamples_per_pixel = 16\n\n[[light]]");
+    std::fs::write(d.join("slow.toml"), slow).unwrap();
+    let out = d.join("o.exr");
+    std::fs::write(&out, b"previous").unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_phongref"))
+        .args([
+            "render",
+            d.join("slow.toml").to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ])
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    child.kill().unwrap();
+    let status = child.wait().unwrap();
+    assert!(
+        !status.success(),
+        "the render was still running when killed"
+    );
+    assert_eq!(std::fs::read(&out).unwrap(), b"previous");
+}

@@ -181,6 +181,8 @@ pub struct Scene {
     pub material_names: Vec<String>,
     /// All objects, in file order.
     pub objects: Vec<Object>,
+    /// Every file the scene reads besides itself (its OBJ meshes).
+    pub mesh_files: Vec<PathBuf>,
 }
 
 impl Scene {
@@ -207,6 +209,12 @@ impl Scene {
         let mut scene = validate::resolve(file, src, is_json, def)?;
         scene.sha256 = hex(&Sha256::digest(src.as_bytes()));
         Ok(scene)
+    }
+
+    /// The scene file and every mesh it reads: what an output must not
+    /// overwrite.
+    pub fn input_files(&self) -> impl Iterator<Item = &Path> {
+        std::iter::once(self.file.as_path()).chain(self.mesh_files.iter().map(PathBuf::as_path))
     }
 
     /// The index of the OpenGL default material (always present, last).

@@ -134,6 +134,12 @@ pub(super) fn resolve(file: &Path, src: &str, is_json: bool, def: SceneFile) -> 
         lights,
         materials,
         material_names,
+        mesh_files: def
+            .object
+            .iter()
+            .filter_map(|o| o.mesh.as_ref())
+            .map(|m| file.parent().unwrap_or(Path::new(".")).join(m))
+            .collect(),
         objects,
     })
 }
