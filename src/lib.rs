@@ -12,10 +12,12 @@
 pub mod accel;
 pub mod camera;
 pub mod error;
+pub mod export;
 pub mod film;
 pub mod geometry;
 pub mod light;
 pub mod lighting;
+pub mod oracle;
 pub mod pipeline;
 pub mod raycast;
 pub mod real;

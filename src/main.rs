@@ -9,6 +9,8 @@ use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use phongref::error::{Error, Result};
+use phongref::film::Film;
+use phongref::oracle;
 use phongref::pipeline::{exr_attributes, Prepared};
 use phongref::raycast::RenderOptions;
 
@@ -27,6 +29,77 @@ struct Cli {
 enum Command {
     /// Ray-cast a scene into a float EXR (the reference) and a PNG.
     Render(RenderArgs),
+    /// Measure how far an image is from a reference (idiff-compatible
+    /// thresholds; exit 0 PASS/WARNING, 1 FAILURE, 2 bad input).
+    Compare(CompareArgs),
+    /// Print the resolved scene: matrices, lights, materials, objects.
+    Scene(SceneArgs),
+}
+
+#[derive(Args)]
+struct CompareArgs {
+    /// The reference image (.exr, or .png read as value/255).
+    reference: PathBuf,
+    /// The image to judge, the same size.
+    image: PathBuf,
+    /// Decode PNG inputs with the sRGB curve (EXRs are always linear).
+    #[arg(long)]
+    srgb: bool,
+    /// idiff -fail: per-channel failure threshold (default 1e-6 once any
+    /// idiff option is given).
+    #[arg(long, value_name = "VAL")]
+    fail: Option<f64>,
+    /// idiff -failpercent: share of pixels allowed over --fail (default 0).
+    #[arg(long, value_name = "PERCENT")]
+    failpercent: Option<f64>,
+    /// idiff -hardfail: fail if any pixel's error exceeds this (default inf).
+    #[arg(long, value_name = "VAL")]
+    hardfail: Option<f64>,
+    /// idiff -allowfailures: this many pixels may fail by any amount.
+    #[arg(long, value_name = "N")]
+    allowfailures: Option<u64>,
+    /// idiff -warn: per-channel warning threshold (default 1e-6).
+    #[arg(long, value_name = "VAL")]
+    warn: Option<f64>,
+    /// idiff -warnpercent: share of pixels allowed over --warn (default 0).
+    #[arg(long, value_name = "PERCENT")]
+    warnpercent: Option<f64>,
+    /// idiff -hardwarn: warn if any pixel's error exceeds this (default inf).
+    #[arg(long, value_name = "VAL")]
+    hardwarn: Option<f64>,
+    /// Fail when an error metric exceeds VALUE: rmse, mae, max_abs,
+    /// mean_rel, flip_mean (repeatable).
+    #[arg(long = "fail-above", value_name = "METRIC=VALUE")]
+    fail_above: Vec<String>,
+    /// Fail when psnr is below VALUE dB.
+    #[arg(long = "fail-below", value_name = "psnr=VALUE")]
+    fail_below: Vec<String>,
+    /// Compare only pixels the reference covers (its EXR A channel > 0), or,
+    /// with FILE, pixels where the mask image is white (R >= 0.5). A bare
+    /// --mask goes after the two images.
+    #[arg(long, value_name = "FILE", num_args = 0..=1, default_missing_value = "")]
+    mask: Option<std::ffi::OsString>,
+    /// Write a heatmap of the per-pixel error (magma, with a scale bar).
+    #[arg(long, value_name = "OUT.png")]
+    heatmap: Option<PathBuf>,
+    /// The error at the top of the heatmap's scale (default: the largest).
+    #[arg(long, value_name = "VAL")]
+    heatmap_max: Option<f64>,
+    /// FLIP's pixels per degree of visual angle.
+    #[arg(long, value_name = "PPD", default_value_t = 67.0)]
+    flip_ppd: f32,
+    /// Print one JSON object instead of the report.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct SceneArgs {
+    /// The scene file (.toml or .json).
+    scene: PathBuf,
+    /// Print JSON (the only format; accepted for clarity).
+    #[arg(long)]
+    json: bool,
 }
 
 /// Output and threading options shared by the image-producing commands.
@@ -69,13 +142,46 @@ struct RenderArgs {
     light_samples: Option<u32>,
 }
 
+/// idiff's single-dash spellings (`-fail 0.01`), accepted as `--fail`.
+const IDIFF_OPTIONS: [&str; 7] = [
+    "fail",
+    "failpercent",
+    "hardfail",
+    "allowfailures",
+    "warn",
+    "warnpercent",
+    "hardwarn",
+];
+
+/// The command line with idiff's `-name` options spelt `--name`.
+fn arguments() -> Vec<std::ffi::OsString> {
+    let mut done = false;
+    std::env::args_os()
+        .map(|arg| {
+            done |= arg == "--";
+            let Some(s) = arg.to_str().filter(|_| !done) else {
+                return arg;
+            };
+            let name = s.strip_prefix('-').unwrap_or_default();
+            let bare = name.split('=').next().unwrap_or_default();
+            if !name.starts_with('-') && IDIFF_OPTIONS.contains(&bare) {
+                format!("-{s}").into()
+            } else {
+                arg
+            }
+        })
+        .collect()
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = Cli::parse_from(arguments());
     let result = match cli.command {
-        Command::Render(args) => render(args),
+        Command::Render(args) => render(args).map(|()| ExitCode::SUCCESS),
+        Command::Compare(args) => compare(args),
+        Command::Scene(args) => scene(args).map(|()| ExitCode::SUCCESS),
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(e) => {
             eprintln!("phongref: error: {e}");
             ExitCode::from(2)
@@ -238,4 +344,106 @@ fn render(args: RenderArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// The idiff thresholds asked for, if any idiff option was given.
+fn idiff_thresholds(a: &CompareArgs) -> Option<oracle::IdiffThresholds> {
+    let given = a.fail.is_some()
+        || a.failpercent.is_some()
+        || a.hardfail.is_some()
+        || a.allowfailures.is_some()
+        || a.warn.is_some()
+        || a.warnpercent.is_some()
+        || a.hardwarn.is_some();
+    let d = oracle::IdiffThresholds::default();
+    given.then(|| oracle::IdiffThresholds {
+        fail: a.fail.unwrap_or(d.fail),
+        fail_percent: a.failpercent.unwrap_or(d.fail_percent),
+        hard_fail: a.hardfail.unwrap_or(d.hard_fail),
+        warn: a.warn.unwrap_or(d.warn),
+        warn_percent: a.warnpercent.unwrap_or(d.warn_percent),
+        hard_warn: a.hardwarn.unwrap_or(d.hard_warn),
+        allow_failures: a.allowfailures.unwrap_or(d.allow_failures),
+    })
+}
+
+fn compare_options(a: &CompareArgs, reference: &Film) -> Result<oracle::Options> {
+    let mut limits = Vec::new();
+    for spec in &a.fail_above {
+        limits.push(oracle::Limit::parse(spec, false)?);
+    }
+    for spec in &a.fail_below {
+        limits.push(oracle::Limit::parse(spec, true)?);
+    }
+    let mask = match &a.mask {
+        None => oracle::Mask::All,
+        Some(p) if p.is_empty() => oracle::Mask::ReferenceCoverage,
+        Some(p) => {
+            let p = Path::new(p);
+            let mask = oracle::read_image(p, false)?;
+            oracle::check_same_size(reference, &name(&a.reference), &mask, &name(p))?;
+            oracle::Mask::Image(mask)
+        }
+    };
+    Ok(oracle::Options {
+        mask,
+        thresholds: oracle::Thresholds {
+            idiff: idiff_thresholds(a),
+            limits,
+        },
+        flip_ppd: a.flip_ppd,
+    })
+}
+
+fn name(p: &Path) -> String {
+    p.display().to_string()
+}
+
+fn compare(a: CompareArgs) -> Result<ExitCode> {
+    if let Some(h) = &a.heatmap {
+        phongref::film::check_output(h)?;
+    }
+    if let Some(v) = a.heatmap_max.filter(|v| !(v.is_finite() && *v > 0.0)) {
+        return Err(Error::Usage(format!("--heatmap-max must be > 0, not {v}")));
+    }
+    let reference = oracle::read_image(&a.reference, a.srgb)?;
+    let image = oracle::read_image(&a.image, a.srgb)?;
+    oracle::check_same_size(&reference, &name(&a.reference), &image, &name(&a.image))?;
+    let options = compare_options(&a, &reference)?;
+    let metrics = oracle::compare(&reference, &image, &options)?;
+    if let Some(h) = &a.heatmap {
+        oracle::write_heatmap(h, &reference, &image, &options.mask, a.heatmap_max)?;
+    }
+    if a.json {
+        emit(&format!("{}\n", oracle::json(&metrics)))?;
+    } else {
+        emit(&oracle::report(
+            &metrics,
+            &name(&a.reference),
+            &name(&a.image),
+        ))?;
+    }
+    Ok(match metrics.verdict {
+        oracle::Verdict::Failure => ExitCode::from(1),
+        _ => ExitCode::SUCCESS,
+    })
+}
+
+fn scene(a: SceneArgs) -> Result<()> {
+    let scene = phongref::scene::Scene::load(&a.scene)?;
+    emit(&phongref::export::pretty(&phongref::export::scene_json(
+        &scene,
+    )))
+}
+
+/// Writes `text` to stdout; a closed pipe (`| head`) is not an error.
+fn emit(text: &str) -> Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            Err(Error::io(Path::new("<stdout>"), e))
+        }
+        _ => Ok(()),
+    }
 }
