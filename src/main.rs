@@ -12,7 +12,8 @@ use phongref::error::{Error, Result};
 use phongref::film::Film;
 use phongref::oracle;
 use phongref::pipeline::{exr_attributes, Prepared};
-use phongref::raycast::RenderOptions;
+use phongref::raycast::{Precision, RenderOptions};
+use phongref::scene::Terminator;
 
 #[derive(Parser)]
 #[command(
@@ -140,6 +141,26 @@ struct RenderArgs {
     /// Samples per area light (overrides the scene).
     #[arg(long)]
     light_samples: Option<u32>,
+    /// Precision of the lighting evaluation: f64 (the reference) or f32.
+    #[arg(long, value_enum, default_value = "f64")]
+    precision: PrecisionArg,
+    /// Shadow-terminator method, overriding `render.terminator`: `hanika`
+    /// lifts shadow-ray origins of smooth-shaded triangles; `none` is the
+    /// contract's plain shadow ray.
+    #[arg(long, value_enum)]
+    terminator: Option<TerminatorArg>,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum TerminatorArg {
+    None,
+    Hanika,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum PrecisionArg {
+    F64,
+    F32,
 }
 
 /// idiff's single-dash spellings (`-fail 0.01`), accepted as `--fail`.
@@ -279,10 +300,19 @@ fn same_file(a: &Path, b: &Path) -> bool {
 
 fn render(args: RenderArgs) -> Result<()> {
     let (exr, png) = outputs(&args.scene, &args.out)?;
+    let precision = match args.precision {
+        PrecisionArg::F64 => Precision::F64,
+        PrecisionArg::F32 => Precision::F32,
+    };
     let options = RenderOptions {
+        precision,
         no_shadows: args.no_shadows,
         light_samples: args.light_samples,
         samples_per_pixel: args.spp,
+        terminator: args.terminator.map(|t| match t {
+            TerminatorArg::None => Terminator::None,
+            TerminatorArg::Hanika => Terminator::Hanika,
+        }),
     };
     if let Some(spp) = args.spp {
         let k = (spp as f64).sqrt().round() as u32;
@@ -301,14 +331,7 @@ fn render(args: RenderArgs) -> Result<()> {
             Ok((prepared, film, stats, start.elapsed().as_secs_f64()))
         })
         .and_then(|(r, n)| r.map(|r| (r, n)))?;
-    let described = format!(
-        "render shadows={} tessellate={} spp={} light_samples={} precision=f64",
-        prepared.scene.render.shadows && !args.no_shadows,
-        args.tessellate,
-        args.spp.unwrap_or(prepared.scene.render.samples_per_pixel),
-        args.light_samples
-            .map_or("scene".to_string(), |n| n.to_string()),
-    );
+    let described = format!("render tessellate={} {}", args.tessellate, options.describe(&prepared.scene));
     film.write_exr(&exr, &exr_attributes(&prepared.scene, &described))?;
     if let Some(png) = &png {
         film.write_png(png, args.out.srgb)?;
