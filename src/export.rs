@@ -71,6 +71,7 @@ fn render_json(scene: &Scene) -> Value {
         "two_sided": r.two_sided,
         "ambient": r.ambient.to_f64(),
         "background": r.background.to_f64(),
+        "terminator": r.terminator,
     })
 }
 

@@ -100,6 +100,12 @@ fn number(v: f64) -> Value {
     }
 }
 
+/// An f32 (a pixel value, or a difference of two) as its shortest decimal
+/// (`0.024`, not `0.024000000208616257`).
+fn short(v: f32) -> Value {
+    number(v.to_string().parse().unwrap_or(f64::from(v)))
+}
+
 /// The `--json` object, with exactly the keys `rmse`, `mae`, `max_abs`,
 /// `max_at` (`x`, `y`, `channel`, `reference`, `image`), `psnr`,
 /// `mean_rel`, `flip_mean`, `pixels`, `over_fail`, `over_warn` and
@@ -108,13 +114,13 @@ pub fn json(m: &Metrics) -> Value {
     json!({
         "rmse": number(m.rmse),
         "mae": number(m.mae),
-        "max_abs": number(m.max_abs),
+        "max_abs": short(m.max_abs as f32),
         "max_at": {
             "x": m.max_at.x,
             "y": m.max_at.y,
             "channel": CHANNELS[m.max_at.channel],
-            "reference": number(f64::from(m.max_at.reference)),
-            "image": number(f64::from(m.max_at.image)),
+            "reference": short(m.max_at.reference),
+            "image": short(m.max_at.image),
         },
         "psnr": number(m.psnr),
         "mean_rel": number(m.mean_rel),
