@@ -17,6 +17,7 @@ pub mod geometry;
 pub mod light;
 pub mod lighting;
 pub mod pipeline;
+pub mod raster;
 pub mod raycast;
 pub mod real;
 pub mod sampling;

@@ -9,8 +9,11 @@ use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use phongref::error::{Error, Result};
+use phongref::geometry::Geometry;
 use phongref::pipeline::{exr_attributes, Prepared};
+use phongref::raster::{Mode, RasterStats, Rasterizer};
 use phongref::raycast::RenderOptions;
+use phongref::scene::Scene;
 
 #[derive(Parser)]
 #[command(
@@ -27,6 +30,8 @@ struct Cli {
 enum Command {
     /// Ray-cast a scene into a float EXR (the reference) and a PNG.
     Render(RenderArgs),
+    /// Rasterize a scene in a shading mode (flat, gouraud, phong).
+    Raster(RasterArgs),
 }
 
 /// Output and threading options shared by the image-producing commands.
@@ -69,10 +74,25 @@ struct RenderArgs {
     light_samples: Option<u32>,
 }
 
+#[derive(Args)]
+struct RasterArgs {
+    /// The scene file (.toml or .json).
+    scene: PathBuf,
+    /// The shading mode.
+    #[arg(long, value_enum)]
+    mode: Mode,
+    #[command(flatten)]
+    out: OutputArgs,
+    /// Draw the frame N times after loading; the summary gives the median.
+    #[arg(long, default_value_t = 1)]
+    repeat: u32,
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => render(args),
+        Command::Raster(args) => raster(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -134,13 +154,14 @@ fn with_threads<T: Send>(
     Ok((pool.install(f), n))
 }
 
-/// Where the EXR and PNG go: `-o`/`--png`, or `out/<scene>.{exr,png}`.
-fn outputs(scene: &Path, out: &OutputArgs) -> Result<(PathBuf, Option<PathBuf>)> {
+/// Where the EXR and PNG go: `-o`/`--png`, or `out/<scene><suffix>.{exr,png}`.
+fn outputs(scene: &Path, out: &OutputArgs, suffix: &str) -> Result<(PathBuf, Option<PathBuf>)> {
     let stem = scene
         .file_stem()
         .unwrap_or_default()
         .to_string_lossy()
-        .to_string();
+        .to_string()
+        + suffix;
     let (exr, png) = match &out.output {
         Some(o) => (o.clone(), out.png.clone()),
         None => (
@@ -172,7 +193,7 @@ fn same_file(a: &Path, b: &Path) -> bool {
 }
 
 fn render(args: RenderArgs) -> Result<()> {
-    let (exr, png) = outputs(&args.scene, &args.out)?;
+    let (exr, png) = outputs(&args.scene, &args.out, "")?;
     let options = RenderOptions {
         no_shadows: args.no_shadows,
         light_samples: args.light_samples,
@@ -238,4 +259,103 @@ fn render(args: RenderArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// What `raster` measured.
+struct RasterRun {
+    scene: Scene,
+    film: phongref::film::Film,
+    stats: RasterStats,
+    load_s: f64,
+    frame_ms: f64,
+}
+
+fn raster(args: RasterArgs) -> Result<()> {
+    let suffix = format!("-{}", args.mode);
+    let (exr, png) = outputs(&args.scene, &args.out, &suffix)?;
+    if args.repeat == 0 {
+        return Err(Error::Usage("--repeat must be at least 1".into()));
+    }
+    let (run, threads) = with_threads(args.out.threads, || raster_frames(&args))
+        .and_then(|(r, n)| r.map(|r| (r, n)))?;
+    let described = format!(
+        "raster mode={} two_sided={} precision=f32 shadows=false",
+        args.mode, run.scene.render.two_sided
+    );
+    run.film
+        .write_exr(&exr, &exr_attributes(&run.scene, &described))?;
+    if let Some(png) = &png {
+        run.film.write_png(png, args.out.srgb)?;
+    }
+    if args.out.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "mode": args.mode.name(),
+                "triangles": run.stats.triangles,
+                "pixels_shaded": run.stats.pixels_shaded,
+                "load_s": run.load_s,
+                "frame_ms": run.frame_ms,
+                "threads": threads,
+            })
+        );
+    } else {
+        println!(
+            "{}: {}x{} {} in {:.3} ms (median of {}, load {:.3} s), {} triangles ({} drawn, {} clipped), {} pixels shaded, {} evaluations, {} threads",
+            exr.display(),
+            run.film.width,
+            run.film.height,
+            args.mode,
+            run.frame_ms,
+            args.repeat,
+            run.load_s,
+            run.stats.triangles,
+            run.stats.drawn,
+            run.stats.clipped,
+            run.stats.pixels_shaded,
+            run.stats.evaluations,
+            threads
+        );
+    }
+    Ok(())
+}
+
+/// Loads the scene (timed as `load_s`: file, geometry and the rasterizer's
+/// vertex buffer) and draws `--repeat` frames, timing each.
+fn raster_frames(args: &RasterArgs) -> Result<RasterRun> {
+    let start = Instant::now();
+    let scene = Scene::load(&args.scene)?;
+    let geometry = Geometry::build(&scene, true);
+    let rasterizer = Rasterizer::new(&scene, &geometry);
+    let load_s = start.elapsed().as_secs_f64();
+    let progress = Progress::new(args.repeat as u64);
+    let mut times = Vec::with_capacity(args.repeat as usize);
+    let mut last = None;
+    for _ in 0..args.repeat {
+        let start = Instant::now();
+        let frame = rasterizer.draw(args.mode);
+        times.push(start.elapsed().as_secs_f64() * 1e3);
+        last = Some(frame);
+        progress.inc(1);
+    }
+    progress.finish();
+    let (film, stats) = last.ok_or_else(|| Error::Usage("--repeat must be at least 1".into()))?;
+    drop(rasterizer);
+    Ok(RasterRun {
+        scene,
+        film,
+        stats,
+        load_s,
+        frame_ms: median(&mut times),
+    })
+}
+
+/// The median (mean of the middle two for an even count); 0 when empty.
+fn median(xs: &mut [f64]) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    match xs.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => xs[n / 2],
+        n => 0.5 * (xs[n / 2 - 1] + xs[n / 2]),
+    }
 }

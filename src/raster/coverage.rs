@@ -1,0 +1,501 @@
+//! Which triangle each pixel centre sees: vertex transform, clipping against
+//! the near and far planes, exact edge functions with the top-left rule, and
+//! the depth test.
+//!
+//! The depth buffer holds, per pixel, one `u64` key: the quantised depth in
+//! the high bits and the triangle index in the low bits. A fragment keeps the
+//! smaller key (`fetch_min`), so each pixel ends with the nearest covering
+//! triangle, ties going to the lowest index: the minimum does not depend on
+//! the order fragments arrive in, so the image is the same on any number of
+//! threads without binning.
+
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+
+use glam::{DMat4, DVec4};
+use rayon::prelude::*;
+
+use super::mesh::IndexedMesh;
+use crate::camera::Camera;
+
+/// The key of a pixel no triangle covers.
+pub(crate) const EMPTY: u64 = u64::MAX;
+
+/// Triangles per parallel work item: large enough to amortise scheduling,
+/// small enough to balance two threads on a mesh whose cost is uneven.
+const CHUNK: usize = 4096;
+
+/// Outcode bits: outside the plane `x = -w`, `x = w`, `y = -w`, `y = w`,
+/// and in front of the near or beyond the far plane.
+const LEFT: u8 = 1;
+const RIGHT: u8 = 2;
+const BOTTOM: u8 = 4;
+const TOP: u8 = 8;
+const NEAR: u8 = 16;
+const FAR: u8 = 32;
+
+/// A vertex after the view and projection matrices.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct ClipVertex {
+    /// Clip-space x, y and w (w is the view-space depth).
+    pub xyw: [f64; 3],
+    /// Image position in pixels (x right, y down); valid when w > 0.
+    pub s: [f64; 2],
+    /// `1 / w`, interpolated linearly on screen for the depth test.
+    pub inv_w: f64,
+    /// Outcode bits.
+    code: u8,
+}
+
+/// What the coverage pass needs to know about the frame.
+pub(crate) struct Viewport {
+    /// `projection * view`.
+    pub matrix: DMat4,
+    /// Image size in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Near and far view depths.
+    pub near: f64,
+    /// Far view depth.
+    pub far: f64,
+}
+
+impl Viewport {
+    /// The camera's view and projection (gluLookAt, gluPerspective).
+    pub fn new(camera: &Camera) -> Viewport {
+        Viewport {
+            matrix: camera.projection_matrix() * camera.view_matrix(),
+            width: camera.width,
+            height: camera.height,
+            near: camera.near,
+            far: camera.far,
+        }
+    }
+
+    /// The clip-space vertex of world point `p`.
+    fn vertex(&self, p: glam::DVec3) -> ClipVertex {
+        let c: DVec4 = self.matrix * p.extend(1.0);
+        let (x, y, w) = (c.x, c.y, c.w);
+        let mut code = 0;
+        code |= if x < -w { LEFT } else { 0 };
+        code |= if x > w { RIGHT } else { 0 };
+        code |= if y < -w { BOTTOM } else { 0 };
+        code |= if y > w { TOP } else { 0 };
+        // Clipping on the view depth w itself (the planes z = -w and z = w
+        // of clip space) keeps the test exactly the ray caster's t range.
+        code |= if w < self.near { NEAR } else { 0 };
+        code |= if w > self.far { FAR } else { 0 };
+        let mut v = ClipVertex {
+            xyw: [x, y, w],
+            code,
+            ..ClipVertex::default()
+        };
+        if w > 0.0 {
+            v.s = self.screen([x, y, w]);
+            v.inv_w = 1.0 / w;
+        }
+        v
+    }
+
+    /// Clip (x, y, w) with w > 0 to image pixels: the inverse of the ray
+    /// caster's `NDC x = 2 px / width - 1`, `y = 1 - 2 py / height`.
+    fn screen(&self, [x, y, w]: [f64; 3]) -> [f64; 2] {
+        [
+            (x / w + 1.0) * (self.width as f64 * 0.5),
+            (1.0 - y / w) * (self.height as f64 * 0.5),
+        ]
+    }
+
+    /// Every vertex of `mesh`, transformed in parallel.
+    pub fn transform(&self, mesh: &IndexedMesh) -> Vec<ClipVertex> {
+        mesh.vertices
+            .par_iter()
+            .with_min_len(4096)
+            .map(|v| self.vertex(v.p))
+            .collect()
+    }
+}
+
+/// Counts from the coverage pass.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(crate) struct CoverageStats {
+    /// Triangles that produced at least one fragment.
+    pub drawn: u64,
+    /// Triangles that crossed the near or far plane.
+    pub clipped: u64,
+    /// Pixel centres found inside a triangle (before the depth test).
+    pub fragments: u64,
+}
+
+impl std::ops::Add for CoverageStats {
+    type Output = Self;
+    fn add(self, o: Self) -> Self {
+        CoverageStats {
+            drawn: self.drawn + o.drawn,
+            clipped: self.clipped + o.clipped,
+            fragments: self.fragments + o.fragments,
+        }
+    }
+}
+
+/// Where fragments go: a pixel index and the fragment's key.
+pub(crate) trait Sink: Sync {
+    /// Receives one fragment.
+    fn put(&self, pixel: usize, key: u64);
+}
+
+/// The depth test: keep the smallest key.
+pub(crate) struct DepthBuffer(pub Vec<AtomicU64>);
+
+impl Sink for DepthBuffer {
+    #[inline]
+    fn put(&self, pixel: usize, key: u64) {
+        let slot = &self.0[pixel];
+        // A plain load rejects most hidden fragments without a locked op.
+        if key < slot.load(Ordering::Relaxed) {
+            slot.fetch_min(key, Ordering::Relaxed);
+        }
+    }
+}
+
+/// Counts fragments per pixel (no depth test): the fill rule's witness.
+pub(crate) struct Counter(pub Vec<AtomicU32>);
+
+impl Sink for Counter {
+    fn put(&self, pixel: usize, _key: u64) {
+        self.0[pixel].fetch_add(1, Ordering::Relaxed);
+    }
+}
+
+/// The coverage pass over all triangles of a frame.
+pub(crate) struct Coverage<'a> {
+    /// The frame.
+    pub view: &'a Viewport,
+    /// The mesh.
+    pub mesh: &'a IndexedMesh,
+    /// Its transformed vertices.
+    pub verts: &'a [ClipVertex],
+    /// Low bits of a key that hold the triangle index.
+    pub id_bits: u32,
+}
+
+/// Bits needed so that every triangle index is below `2^bits - 1` (the
+/// all-ones pattern stays free for [`EMPTY`]).
+pub(crate) fn id_bits(triangles: usize) -> u32 {
+    (64 - (triangles as u64).leading_zeros()).max(1)
+}
+
+/// The key of a fragment at `1 / w = inv_w` of triangle `id`: nearer
+/// (larger `inv_w`) is smaller. The positive f64 bits of `inv_w` are
+/// monotonic; their top `64 - id_bits` bits are kept.
+#[inline]
+pub(crate) fn depth_key(inv_w: f64, id: u32, id_bits: u32) -> u64 {
+    let bits = inv_w.to_bits() & (i64::MAX as u64);
+    let far_first = (i64::MAX as u64) - bits;
+    ((far_first >> (id_bits - 1)) << id_bits) | id as u64
+}
+
+impl Coverage<'_> {
+    /// Rasterizes every triangle into `sink`; `facing[t]` is set to 1 for a
+    /// front-facing triangle `t` that produced a fragment, 0 otherwise.
+    pub fn run(&self, sink: &impl Sink, facing: &mut [u8]) -> CoverageStats {
+        facing
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .map(|(c, out)| {
+                let mut stats = CoverageStats::default();
+                for (k, f) in out.iter_mut().enumerate() {
+                    *f = self.triangle(c * CHUNK + k, sink, &mut stats);
+                }
+                stats
+            })
+            .reduce(CoverageStats::default, |a, b| a + b)
+    }
+
+    /// One triangle: trivial rejection, clipping if it crosses the near or
+    /// far plane, then its pixels. Returns 1 if it is front-facing and drew.
+    fn triangle(&self, t: usize, sink: &impl Sink, stats: &mut CoverageStats) -> u8 {
+        let idx = self.mesh.tris[t];
+        let v = idx.map(|i| &self.verts[i as usize]);
+        if v[0].code & v[1].code & v[2].code != 0 {
+            return 0;
+        }
+        let id = t as u32;
+        let before = stats.fragments;
+        let front = if (v[0].code | v[1].code | v[2].code) & (NEAR | FAR) == 0 {
+            let s = v.map(|v| v.s);
+            let iw = v.map(|v| v.inv_w);
+            self.raster(s, iw, None, id, sink, stats)
+        } else {
+            stats.clipped += 1;
+            self.clipped(idx, v, id, sink, stats)
+        };
+        if stats.fragments > before {
+            stats.drawn += 1;
+        }
+        front.unwrap_or(false) as u8
+    }
+
+    /// A triangle crossing the near or far plane: its part between them, a
+    /// convex polygon whose vertices all have w > 0 (so nothing wraps
+    /// around through infinity), drawn as a fan.
+    fn clipped(
+        &self,
+        idx: [u32; 3],
+        v: [&ClipVertex; 3],
+        id: u32,
+        sink: &impl Sink,
+        stats: &mut CoverageStats,
+    ) -> Option<bool> {
+        let poly = clip_to_slab(idx, v.map(|v| v.xyw), self.view.near, self.view.far);
+        if poly.len < 3 {
+            return None;
+        }
+        // Front and back are one decision per triangle: the sign of the
+        // clip-space determinant, which is the winding on screen of the
+        // visible part whatever the signs of w.
+        let front = det3(v.map(|v| v.xyw)) > 0.0;
+        let pts = &poly.pts[..poly.len];
+        let s: Vec<[f64; 2]> = pts.iter().map(|&p| self.view.screen(p)).collect();
+        let iw: Vec<f64> = pts.iter().map(|p| 1.0 / p[2]).collect();
+        for k in 1..poly.len - 1 {
+            self.raster(
+                [s[0], s[k], s[k + 1]],
+                [iw[0], iw[k], iw[k + 1]],
+                Some(front),
+                id,
+                sink,
+                stats,
+            );
+        }
+        Some(front)
+    }
+
+    /// The pixels of one screen triangle: centres inside all three edges,
+    /// or on an edge the top-left rule gives it. Returns whether it is
+    /// front-facing (counter-clockwise in NDC), `None` if degenerate, off
+    /// screen, or (for a piece of a clipped triangle) not of the winding
+    /// `want` its triangle has.
+    fn raster(
+        &self,
+        mut s: [[f64; 2]; 3],
+        mut iw: [f64; 3],
+        want: Option<bool>,
+        id: u32,
+        sink: &impl Sink,
+        stats: &mut CoverageStats,
+    ) -> Option<bool> {
+        let (w, h) = (self.view.width, self.view.height);
+        let [x0, x1] = pixel_span(s[0][0], s[1][0], s[2][0], w)?;
+        let [y0, y1] = pixel_span(s[0][1], s[1][1], s[2][1], h)?;
+        let orient = orient2d(s[0], s[1], s[2]);
+        if orient == 0.0 {
+            return None;
+        }
+        // Image y points down, so a triangle counter-clockwise in NDC has a
+        // negative orientation here.
+        let front = orient < 0.0;
+        if want.is_some_and(|f| f != front) {
+            return None;
+        }
+        if front {
+            s.swap(1, 2);
+            iw.swap(1, 2);
+        }
+        let edges = [(s[1], s[2]), (s[2], s[0]), (s[0], s[1])];
+        let owns = edges.map(|(a, b)| top_left(a, b));
+        for y in y0..=y1 {
+            let py = y as f64 + 0.5;
+            let row = y as usize * w as usize;
+            for x in x0..=x1 {
+                let p = [x as f64 + 0.5, py];
+                let Some(e) = inside(&edges, &owns, p) else {
+                    continue;
+                };
+                let inv_w = (e[0] * iw[0] + e[1] * iw[1] + e[2] * iw[2]) / (e[0] + e[1] + e[2]);
+                sink.put(row + x as usize, depth_key(inv_w, id, self.id_bits));
+                stats.fragments += 1;
+            }
+        }
+        Some(front)
+    }
+}
+
+/// The edge functions at `p` if `p` is covered, else `None`.
+#[inline(always)]
+fn inside(edges: &[([f64; 2], [f64; 2]); 3], owns: &[bool; 3], p: [f64; 2]) -> Option<[f64; 3]> {
+    let mut e = [0.0; 3];
+    for k in 0..3 {
+        e[k] = orient2d(edges[k].0, edges[k].1, p);
+        if !(e[k] > 0.0 || (e[k] == 0.0 && owns[k])) {
+            return None;
+        }
+    }
+    Some(e)
+}
+
+/// The pixel indices whose centres `i + 0.5` lie in [min, max] of the three
+/// coordinates, clamped to [0, size - 1]; `None` if there are none.
+#[inline(always)]
+fn pixel_span(a: f64, b: f64, c: f64, size: u32) -> Option<[u32; 2]> {
+    let lo = (a.min(b).min(c) - 0.5).ceil().max(0.0);
+    let hi = (a.max(b).max(c) - 0.5).floor().min(size as f64 - 1.0);
+    // `as` saturates, and NaN fails the comparison.
+    (lo <= hi).then_some([lo as u32, hi as u32])
+}
+
+/// The top-left rule for an edge `a -> b` of a triangle whose inside is
+/// where [`orient2d`] is positive (image coordinates, y down): a point on
+/// the edge belongs to the triangle when the edge is a left edge (going up
+/// the image) or a top edge (horizontal, inside below it). Of the two
+/// triangles sharing an edge, exactly one owns it.
+pub(crate) fn top_left(a: [f64; 2], b: [f64; 2]) -> bool {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    dy < 0.0 || (dy == 0.0 && dx > 0.0)
+}
+
+/// Shewchuk's error bound for the first stage of orient2d.
+const CCW_ERRBOUND_A: f64 = 3.330_669_073_875_471_6e-16;
+
+/// `(b - a) x (p - a)` with an exact sign (Shewchuk's adaptive predicate):
+/// positive when `p` is to the left of `a -> b` in a y-up frame. The fast
+/// path decides all but points within rounding of the line.
+#[inline(always)]
+pub(crate) fn orient2d(a: [f64; 2], b: [f64; 2], p: [f64; 2]) -> f64 {
+    let l = (a[0] - p[0]) * (b[1] - p[1]);
+    let r = (a[1] - p[1]) * (b[0] - p[0]);
+    let det = l - r;
+    if det.abs() > CCW_ERRBOUND_A * (l.abs() + r.abs()) {
+        det
+    } else {
+        orient2d_exact(a, b, p)
+    }
+}
+
+#[cold]
+#[inline(never)]
+fn orient2d_exact(a: [f64; 2], b: [f64; 2], p: [f64; 2]) -> f64 {
+    let c = |q: [f64; 2]| robust::Coord { x: q[0], y: q[1] };
+    robust::orient2d(c(a), c(b), c(p))
+}
+
+/// `det [v0; v1; v2]` of clip-space (x, y, w) rows.
+fn det3(v: [[f64; 3]; 3]) -> f64 {
+    let [a, b, c] = v;
+    a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+        + a[2] * (b[0] * c[1] - b[1] * c[0])
+}
+
+/// A convex polygon of at most 9 clip-space (x, y, w) points.
+pub(crate) struct Polygon {
+    /// The points, in the triangle's winding.
+    pub pts: [[f64; 3]; 9],
+    /// How many are used.
+    pub len: usize,
+}
+
+impl Polygon {
+    fn push(&mut self, p: [f64; 3]) {
+        self.pts[self.len] = p;
+        self.len += 1;
+    }
+}
+
+/// The part of triangle `v` (mesh vertex indices `idx`) with view depth w in
+/// [near, far]: its vertices in the slab and the points where its edges
+/// cross the planes, in boundary order. The planes are parallel, so no
+/// other vertex can arise. Each crossing is computed from the edge's
+/// lower-indexed vertex, so neighbours sharing the edge get the same point.
+pub(crate) fn clip_to_slab(idx: [u32; 3], v: [[f64; 3]; 3], near: f64, far: f64) -> Polygon {
+    let mut poly = Polygon {
+        pts: [[0.0; 3]; 9],
+        len: 0,
+    };
+    let inside = |p: &[f64; 3]| p[2] >= near && p[2] <= far;
+    for k in 0..3 {
+        let (a, b) = (k, (k + 1) % 3);
+        if inside(&v[a]) {
+            poly.push(v[a]);
+        }
+        // The planes in the order the edge meets them going from a to b.
+        let planes = if v[a][2] <= v[b][2] {
+            [near, far]
+        } else {
+            [far, near]
+        };
+        for plane in planes {
+            if (v[a][2] < plane) != (v[b][2] < plane) {
+                let (lo, hi) = if idx[a] <= idx[b] { (a, b) } else { (b, a) };
+                poly.push(crossing(v[lo], v[hi], plane));
+            }
+        }
+    }
+    poly
+}
+
+/// The point of segment `a b` (clip space) at view depth `plane`; the two
+/// ends straddle it.
+fn crossing(a: [f64; 3], b: [f64; 3], plane: f64) -> [f64; 3] {
+    let t = (plane - a[2]) / (b[2] - a[2]);
+    let mut p = [0.0; 3];
+    for i in 0..2 {
+        p[i] = a[i] + t * (b[i] - a[i]);
+    }
+    // Exactly on the plane: no rounding can put it behind the eye.
+    p[2] = plane;
+    p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shared_edge_belongs_to_exactly_one_side() {
+        // Every direction, both orientations of the shared edge.
+        for (a, b) in [
+            ([0.0, 0.0], [1.0, 0.0]),
+            ([0.0, 0.0], [0.0, 1.0]),
+            ([0.0, 0.0], [1.0, 1.0]),
+            ([0.0, 0.0], [-1.0, 2.0]),
+        ] {
+            assert_ne!(top_left(a, b), top_left(b, a));
+        }
+    }
+
+    #[test]
+    fn orient2d_is_exact_near_the_line() {
+        let a = [0.5, 0.5];
+        let b = [12.0, 12.0];
+        // Points within rounding of the line y = x.
+        for k in 0..100 {
+            let x = 0.5 + k as f64 * 0.1;
+            let p = [x, x];
+            assert_eq!(orient2d(a, b, p), 0.0, "{x}");
+            let above = [x, f64::from_bits(x.to_bits() + 1)];
+            assert!(orient2d(a, b, above) > 0.0);
+        }
+    }
+
+    #[test]
+    fn keys_order_by_depth_then_index() {
+        let bits = id_bits(1000);
+        assert!(depth_key(0.5, 999, bits) < depth_key(0.25, 0, bits));
+        assert!(depth_key(0.5, 3, bits) < depth_key(0.5, 4, bits));
+        assert!(depth_key(1e-300, 999, bits) < EMPTY);
+    }
+
+    #[test]
+    fn slab_clip_keeps_the_part_in_front() {
+        // One vertex behind the eye, one before near, one inside.
+        let v = [[0.0, 0.0, -1.0], [1.0, 0.0, 5.0], [0.0, 1.0, 0.05]];
+        let poly = clip_to_slab([0, 1, 2], v, 0.1, 100.0);
+        assert_eq!(poly.len, 3);
+        assert!(poly.pts[..3].iter().all(|p| p[2] >= 0.1));
+        // Crossing both planes on one edge.
+        let v = [[0.0, 0.0, 0.0], [1.0, 0.0, 200.0], [0.0, 1.0, 50.0]];
+        let poly = clip_to_slab([0, 1, 2], v, 0.1, 100.0);
+        assert_eq!(poly.len, 5);
+        assert!(poly.pts[..5].iter().all(|p| p[2] >= 0.1 && p[2] <= 100.0));
+    }
+}

@@ -1,0 +1,223 @@
+//! The software rasterizer: the shading modes the reference exists to judge.
+//!
+//! It draws the very triangles `phongref render --tessellate` ray-casts (a
+//! [`Geometry`] built with tessellated spheres), through the camera's
+//! gluLookAt view and gluPerspective projection, and lights them with the
+//! one equation of [`crate::lighting`] in `f32`, with no shadows:
+//!
+//! - [`Mode::Flat`]: one evaluation per triangle, at its centroid, with its
+//!   geometric normal;
+//! - [`Mode::Gouraud`]: evaluations at the vertices with the vertex normals,
+//!   colours interpolated perspective-correctly;
+//! - [`Mode::Phong`]: vertex normals and positions interpolated
+//!   perspective-correctly, the normal renormalised, one evaluation per
+//!   pixel.
+//!
+//! A frame is three passes. Vertices are transformed; triangles are
+//! rejected, clipped against the near and far planes in clip space and
+//! rasterized at pixel centres with exact edge functions and the top-left
+//! rule into a depth buffer of (depth, triangle) keys ([`coverage`]). Then
+//! each covered pixel is shaded from the triangle it kept ([`resolve`]).
+//! Every pass is parallel on rayon and every pixel is a pure function of the
+//! scene, so the image has the same bits on any number of threads.
+
+mod coverage;
+mod mesh;
+mod resolve;
+
+use std::sync::atomic::{AtomicU32, AtomicU64};
+
+use rayon::prelude::*;
+
+use crate::film::Film;
+use crate::geometry::Geometry;
+use crate::light::Light;
+use crate::lighting::Material;
+use crate::real::V3;
+use crate::sampling::{hash4, stratified, unit2};
+use crate::scene::Scene;
+
+use coverage::{Counter, Coverage, DepthBuffer, Viewport, EMPTY};
+use mesh::IndexedMesh;
+
+/// A rasterizer shading mode (SCENE_FORMAT.md, "Shading modes").
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    /// One evaluation per triangle at its centroid, geometric normal.
+    Flat,
+    /// Evaluation per vertex, colours interpolated.
+    Gouraud,
+    /// Normals and positions interpolated, evaluation per pixel.
+    Phong,
+}
+
+impl Mode {
+    /// All modes, in the contract's order.
+    pub const ALL: [Mode; 3] = [Mode::Flat, Mode::Gouraud, Mode::Phong];
+
+    /// The mode's name as the CLI spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Flat => "flat",
+            Mode::Gouraud => "gouraud",
+            Mode::Phong => "phong",
+        }
+    }
+}
+
+impl std::fmt::Display for Mode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Counts from one frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RasterStats {
+    /// Triangles submitted.
+    pub triangles: u64,
+    /// Triangles that covered at least one pixel centre (before the depth
+    /// test).
+    pub drawn: u64,
+    /// Triangles that crossed the near or far plane and were clipped.
+    pub clipped: u64,
+    /// Pixel centres covered by some triangle, counted once per triangle.
+    pub fragments: u64,
+    /// Pixels covered in the final image, each shaded once.
+    pub pixels_shaded: u64,
+    /// Evaluations of the lighting equation (per triangle, vertex or pixel
+    /// by mode).
+    pub evaluations: u64,
+}
+
+/// A scene prepared for rasterizing: its triangles as an indexed mesh and
+/// its lights and materials in `f32`.
+pub struct Rasterizer<'a> {
+    scene: &'a Scene,
+    mesh: IndexedMesh,
+    lights: Vec<Light<f32>>,
+    materials: Vec<Material<f32>>,
+    ambient: V3<f32>,
+    /// Per light, its fixed area-light sample positions (empty otherwise).
+    light_uv: Vec<Vec<[f32; 2]>>,
+}
+
+/// Position of sample `s` of `n` of area light `light` in the rasterizer:
+/// one fixed stratified set per light, the same for every shading point.
+pub fn light_sample_uv(light: usize, s: u32, n: u32) -> [f64; 2] {
+    // The pixel slots of the hash hold u64::MAX, which no pixel has, so the
+    // set is independent of the ray caster's per-pixel sets.
+    stratified(
+        s,
+        n,
+        unit2(hash4(u64::MAX, u64::MAX, light as u64, s as u64 + 1)),
+    )
+}
+
+impl<'a> Rasterizer<'a> {
+    /// Prepares `geometry` (built from `scene` with tessellated spheres;
+    /// analytic spheres in `geometry.spheres` are not drawn).
+    pub fn new(scene: &'a Scene, geometry: &Geometry) -> Self {
+        let lights: Vec<Light<f32>> = scene.lights.iter().map(|l| l.cast()).collect();
+        let light_uv = lights
+            .iter()
+            .enumerate()
+            .map(|(i, l)| {
+                if !l.is_area() {
+                    return Vec::new();
+                }
+                let n = l.samples.max(1);
+                (0..n)
+                    .map(|s| light_sample_uv(i, s, n).map(|x| x as f32))
+                    .collect()
+            })
+            .collect();
+        Rasterizer {
+            scene,
+            mesh: IndexedMesh::build(geometry),
+            lights,
+            materials: scene.materials.iter().map(|m| m.cast()).collect(),
+            ambient: scene.render.ambient.cast(),
+            light_uv,
+        }
+    }
+
+    /// Number of triangles drawn per frame.
+    pub fn triangles(&self) -> usize {
+        self.mesh.tris.len()
+    }
+
+    /// Number of distinct vertices (bit-identical corners merged).
+    pub fn vertices(&self) -> usize {
+        self.mesh.vertices.len()
+    }
+
+    /// Draws one frame in `mode` on the current rayon pool.
+    pub fn draw(&self, mode: Mode) -> (Film, RasterStats) {
+        let view = Viewport::new(&self.scene.camera);
+        let pixels = view.width as usize * view.height as usize;
+        let verts = view.transform(&self.mesh);
+        let depth = DepthBuffer(par_vec(pixels, || AtomicU64::new(EMPTY)));
+        let mut facing = vec![0u8; self.mesh.tris.len()];
+        let cov = self.coverage(&view, &verts);
+        let c = cov.run(&depth, &mut facing);
+        let keys: Vec<u64> = depth.0.into_par_iter().map(|k| k.into_inner()).collect();
+        let frame = resolve::Frame {
+            r: self,
+            view: &view,
+            verts: &verts,
+            keys: &keys,
+            facing: &facing,
+            id_mask: (1u64 << cov.id_bits) - 1,
+        };
+        let (film, pixels_shaded, evaluations) = frame.shade(mode);
+        let stats = RasterStats {
+            triangles: self.mesh.tris.len() as u64,
+            drawn: c.drawn,
+            clipped: c.clipped,
+            fragments: c.fragments,
+            pixels_shaded,
+            evaluations,
+        };
+        (film, stats)
+    }
+
+    /// How many triangles cover each pixel centre, without the depth test,
+    /// row-major from the top-left: the fill rule's and the clipper's
+    /// bookkeeping made visible (a closed tiling of the screen gives 1
+    /// everywhere).
+    pub fn fragment_counts(&self) -> Vec<u32> {
+        let view = Viewport::new(&self.scene.camera);
+        let pixels = view.width as usize * view.height as usize;
+        let verts = view.transform(&self.mesh);
+        let counter = Counter(par_vec(pixels, || AtomicU32::new(0)));
+        let mut facing = vec![0u8; self.mesh.tris.len()];
+        self.coverage(&view, &verts).run(&counter, &mut facing);
+        counter.0.into_iter().map(|c| c.into_inner()).collect()
+    }
+
+    fn coverage<'b>(
+        &'b self,
+        view: &'b Viewport,
+        verts: &'b [coverage::ClipVertex],
+    ) -> Coverage<'b> {
+        Coverage {
+            view,
+            mesh: &self.mesh,
+            verts,
+            id_bits: coverage::id_bits(self.mesh.tris.len()),
+        }
+    }
+}
+
+/// A vector of `n` values made by `f`, filled in parallel.
+fn par_vec<T: Send>(n: usize, f: impl Fn() -> T + Sync + Send) -> Vec<T> {
+    (0..n)
+        .into_par_iter()
+        .with_min_len(1 << 14)
+        .map(|_| f())
+        .collect()
+}
