@@ -19,6 +19,7 @@ pub mod light;
 pub mod lighting;
 pub mod oracle;
 pub mod pipeline;
+pub mod plan;
 pub mod raster;
 pub mod raycast;
 pub mod real;

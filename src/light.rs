@@ -181,6 +181,20 @@ impl<R: Real> Light<R> {
     /// What reaches `p` from this light's sample `uv` (ignored by point,
     /// spot and directional lights).
     pub fn incident(&self, p: V3<R>, uv: [R; 2]) -> Incident<R> {
+        self.incident_with(p, uv, true, true)
+    }
+
+    /// [`Light::incident`], skipping the spot cone unless `spot` and the
+    /// attenuation unless `attenuation`: the scene plan passes `false` only
+    /// where the factor is exactly 1, so the result is the same.
+    #[inline(always)]
+    pub fn incident_with(
+        &self,
+        p: V3<R>,
+        uv: [R; 2],
+        spot: bool,
+        attenuation: bool,
+    ) -> Incident<R> {
         let Some(q) = self.sample_point(uv) else {
             let Emitter::Directional { to_light } = self.emitter else {
                 unreachable!("only directional lights have no sample point")
@@ -194,8 +208,12 @@ impl<R: Real> Light<R> {
         let offset = q - p;
         let dist = offset.length();
         let dir = offset.try_normalize().unwrap_or_else(V3::zero);
-        let mut scale = self.attenuation.factor(dist);
-        if let Some(cone) = &self.cone {
+        let mut scale = if attenuation {
+            self.attenuation.factor(dist)
+        } else {
+            R::one()
+        };
+        if let (true, Some(cone)) = (spot, &self.cone) {
             scale = scale * cone.factor(dir);
         }
         // Saturate instead of overflowing, so that a zero coefficient later

@@ -101,9 +101,24 @@ pub fn direct<R: Real>(
     v: V3<R>,
     inc: &Incident<R>,
 ) -> V3<R> {
+    direct_with(m, model, n, v, inc, true)
+}
+
+/// [`direct`], with the specular term left out unless `specular`.
+fn direct_with<R: Real>(
+    m: &Material<R>,
+    model: Model,
+    n: V3<R>,
+    v: V3<R>,
+    inc: &Incident<R>,
+    specular: bool,
+) -> V3<R> {
     let n_dot_l = n.dot(inc.dir);
     if n_dot_l <= R::zero() {
         return V3::zero();
+    }
+    if !specular {
+        return (m.kd * n_dot_l).mul_elem(inc.intensity);
     }
     let spec = if m.ks.is_zero() {
         R::zero()
@@ -135,7 +150,45 @@ pub struct Environment<'a, R> {
     pub model: Model,
 }
 
-/// The full equation at one point.
+/// Which terms of the equation a kernel evaluates: the scene plan picks a
+/// kernel whose terms the scene needs, and the compiler removes the rest.
+/// Every kernel computes the same bits wherever its terms suffice.
+pub trait Kernel: Send + Sync + 'static {
+    /// Evaluate the specular term (some material has `ks > 0`).
+    const SPECULAR: bool;
+    /// Evaluate spot cones (some light is a spot).
+    const SPOT: bool;
+    /// Evaluate distance attenuation (some light's is not `[1, 0, 0]`).
+    const ATTENUATION: bool;
+    /// Sample area lights (some light is a rect, disk or sphere).
+    const AREA: bool;
+    /// Ask for visibility (some light can be occluded).
+    const SHADOWS: bool;
+}
+
+/// A kernel with the given terms.
+pub struct Terms<
+    const SPECULAR: bool,
+    const SPOT: bool,
+    const ATTENUATION: bool,
+    const AREA: bool,
+    const SHADOWS: bool,
+>;
+
+impl<const S: bool, const P: bool, const A: bool, const R: bool, const V: bool> Kernel
+    for Terms<S, P, A, R, V>
+{
+    const SPECULAR: bool = S;
+    const SPOT: bool = P;
+    const ATTENUATION: bool = A;
+    const AREA: bool = R;
+    const SHADOWS: bool = V;
+}
+
+/// The general kernel: every term.
+pub type General = Terms<true, true, true, true, true>;
+
+/// The full equation at one point, every term evaluated.
 ///
 /// `sample_uv(light, sample)` gives the position in [0, 1)^2 of area-light
 /// sample `sample` of light `light` (it is not called for other lights);
@@ -146,29 +199,42 @@ pub fn shade<R: Real>(
     sp: &ShadingPoint<R>,
     m: &Material<R>,
     env: &Environment<R>,
+    sample_uv: impl FnMut(usize, u32) -> [R; 2],
+    visibility: impl FnMut(usize, &Incident<R>) -> R,
+) -> V3<R> {
+    shade_with::<R, General>(sp, m, env, sample_uv, visibility)
+}
+
+/// The equation with only the terms of kernel `K`: identical to [`shade`]
+/// for a scene that needs no more than those terms.
+pub fn shade_with<R: Real, K: Kernel>(
+    sp: &ShadingPoint<R>,
+    m: &Material<R>,
+    env: &Environment<R>,
     mut sample_uv: impl FnMut(usize, u32) -> [R; 2],
     mut visibility: impl FnMut(usize, &Incident<R>) -> R,
 ) -> V3<R> {
     let mut color = m.emission + m.ka.mul_elem(env.ambient);
     for (index, light) in env.lights.iter().enumerate() {
-        let count = if light.is_area() {
-            light.samples.max(1)
-        } else {
-            1
-        };
+        let area = K::AREA && light.is_area();
+        let count = if area { light.samples.max(1) } else { 1 };
         let mut sum = V3::zero();
         for s in 0..count {
-            let uv = if light.is_area() {
+            let uv = if area {
                 sample_uv(index, s)
             } else {
                 [R::zero(); 2]
             };
-            let inc = light.incident(sp.p, uv);
-            let c = direct(m, env.model, sp.n, sp.v, &inc);
+            let inc = light.incident_with(sp.p, uv, K::SPOT, K::ATTENUATION);
+            let c = direct_with(m, env.model, sp.n, sp.v, &inc, K::SPECULAR);
             if c.is_zero() {
                 continue;
             }
-            let vis = visibility(index, &inc);
+            let vis = if K::SHADOWS {
+                visibility(index, &inc)
+            } else {
+                R::one()
+            };
             if vis > R::zero() {
                 sum = sum + c * vis;
             }

@@ -154,6 +154,12 @@ struct RenderArgs {
     /// contract's plain shadow ray.
     #[arg(long, value_enum)]
     terminator: Option<TerminatorArg>,
+    /// Print the scene plan: what the render keeps, leaves out, and why.
+    #[arg(long)]
+    explain: bool,
+    /// Ignore the scene plan: every term and shadow ray (same image, slower).
+    #[arg(long)]
+    general: bool,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -307,6 +313,15 @@ fn outputs(scene: &Path, out: &OutputArgs, suffix: &str) -> Result<(PathBuf, Opt
     Ok((exr, png))
 }
 
+/// Prints a plan: on stdout, or on stderr when stdout carries JSON.
+fn explain(text: &str, json: bool) {
+    if json {
+        eprint!("{text}");
+    } else {
+        print!("{text}");
+    }
+}
+
 /// Refuses an output path that names one of the inputs.
 fn not_an_input<'a>(output: &Path, inputs: impl IntoIterator<Item = &'a Path>) -> Result<()> {
     for input in inputs {
@@ -343,6 +358,7 @@ fn render(args: RenderArgs) -> Result<()> {
             TerminatorArg::None => Terminator::None,
             TerminatorArg::Hanika => Terminator::Hanika,
         }),
+        general: args.general,
     };
     if let Some(spp) = args.spp {
         let k = (spp as f64).sqrt().round() as u32;
@@ -355,6 +371,11 @@ fn render(args: RenderArgs) -> Result<()> {
             let prepared = Prepared::load(&args.scene, args.tessellate)?;
             for out in std::iter::once(&exr).chain(png.iter()) {
                 not_an_input(out, prepared.scene.input_files())?;
+            }
+            if args.explain {
+                let plan =
+                    phongref::raycast::plan_for(&prepared.scene, &prepared.geometry, &options);
+                explain(&plan.explain(), args.out.json);
             }
             let cam = &prepared.scene.camera;
             let progress = Progress::new(cam.width as u64 * cam.height as u64);

@@ -13,7 +13,8 @@ use crate::accel::{offset_origin, Accel, Hit, Prim, Ray64};
 use crate::film::Film;
 use crate::geometry::Geometry;
 use crate::light::Light;
-use crate::lighting::{shade, Environment, Material, ShadingPoint};
+use crate::lighting::{shade_with, Environment, Kernel, Material, ShadingPoint};
+use crate::plan::{KernelJob, Plan};
 use crate::real::{Real, V3};
 use crate::sampling::{light_uv, pixel_offset};
 use crate::scene::{Scene, Terminator};
@@ -43,6 +44,9 @@ pub struct RenderOptions {
     pub samples_per_pixel: Option<u32>,
     /// Override the shadow-terminator method (`--terminator`).
     pub terminator: Option<Terminator>,
+    /// Run the general kernel with every term and shadow ray, ignoring the
+    /// scene plan (`--general`): for proofs of equivalence and benchmarks.
+    pub general: bool,
 }
 
 impl RenderOptions {
@@ -50,7 +54,7 @@ impl RenderOptions {
     /// `shadows=true spp=1 light_samples=scene precision=f64`.
     pub fn describe(&self, scene: &Scene) -> String {
         format!(
-            "shadows={} spp={} light_samples={} precision={} terminator={:?}",
+            "shadows={} spp={} light_samples={} precision={} terminator={:?} plan={}",
             scene.render.shadows && !self.no_shadows,
             self.samples_per_pixel
                 .unwrap_or(scene.render.samples_per_pixel),
@@ -61,6 +65,7 @@ impl RenderOptions {
                 Precision::F32 => "f32",
             },
             self.terminator.unwrap_or(scene.render.terminator),
+            if self.general { "general" } else { "scene" },
         )
     }
 }
@@ -84,7 +89,7 @@ pub struct RayCaster<'a> {
     materials_f32: Vec<Material<f32>>,
     precision: Precision,
     terminator: Terminator,
-    shadows: bool,
+    plan: Plan,
     spp: u32,
 }
 
@@ -132,16 +137,28 @@ impl<'a> RayCaster<'a> {
             precision: options.precision,
             terminator: options.terminator.unwrap_or(scene.render.terminator),
             lights,
-            shadows: scene.render.shadows && !options.no_shadows,
+            plan: plan_for(scene, geometry, options),
             spp: options
                 .samples_per_pixel
                 .unwrap_or(scene.render.samples_per_pixel),
         }
     }
 
-    /// Renders the image; `progress` is called with the number of pixels of
-    /// each finished tile.
+    /// The plan this render follows.
+    pub fn plan(&self) -> &Plan {
+        &self.plan
+    }
+
+    /// Renders the image with the kernel the plan picks; `progress` is
+    /// called with the number of pixels of each finished tile.
     pub fn render(&self, progress: &(dyn Fn(u64) + Sync)) -> (Film, RenderStats) {
+        self.plan.dispatch(RenderJob {
+            caster: self,
+            progress,
+        })
+    }
+
+    fn render_with<K: Kernel>(&self, progress: &(dyn Fn(u64) + Sync)) -> (Film, RenderStats) {
         let cam = &self.scene.camera;
         let (w, h) = (cam.width, cam.height);
         let tiles_x = w.div_ceil(TILE);
@@ -155,7 +172,7 @@ impl<'a> RayCaster<'a> {
                 let mut out = Vec::with_capacity((TILE * TILE) as usize);
                 for y in y0..(y0 + TILE).min(h) {
                     for x in x0..(x0 + TILE).min(w) {
-                        out.push(self.pixel(x, y, &mut shadows));
+                        out.push(self.pixel::<K>(x, y, &mut shadows));
                     }
                 }
                 shadow_rays.fetch_add(shadows, Ordering::Relaxed);
@@ -179,7 +196,7 @@ impl<'a> RayCaster<'a> {
     }
 
     /// One pixel: the box-filtered mean of its samples, and its coverage.
-    pub fn pixel(&self, x: u32, y: u32, shadow_rays: &mut u64) -> ([f32; 3], f32) {
+    fn pixel<K: Kernel>(&self, x: u32, y: u32, shadow_rays: &mut u64) -> ([f32; 3], f32) {
         let cam = &self.scene.camera;
         let frame = cam.frame();
         let pixel = y as u64 * cam.width as u64 + x as u64;
@@ -192,7 +209,7 @@ impl<'a> RayCaster<'a> {
             match self.accel.closest(self.geometry, &ray, pr.t_min, pr.t_max) {
                 Some(hit) => {
                     hits += 1;
-                    sum = sum + self.shade_hit(&ray, &hit, pixel, s, shadow_rays);
+                    sum = sum + self.shade_hit::<K>(&ray, &hit, pixel, s, shadow_rays);
                 }
                 None => sum = sum + self.scene.render.background,
             }
@@ -247,7 +264,7 @@ impl<'a> RayCaster<'a> {
         }
     }
 
-    fn shade_hit(
+    fn shade_hit<K: Kernel>(
         &self,
         ray: &Ray64,
         hit: &Hit,
@@ -260,11 +277,11 @@ impl<'a> RayCaster<'a> {
         match self.precision {
             Precision::F64 => {
                 let material = &self.scene.materials[m];
-                self.shade_in(&surf, &self.lights, material, pixel, ps, shadow_rays)
+                self.shade_in::<f64, K>(&surf, &self.lights, material, pixel, ps, shadow_rays)
             }
             Precision::F32 => {
                 let material = &self.materials_f32[m];
-                self.shade_in(&surf, &self.lights_f32, material, pixel, ps, shadow_rays)
+                self.shade_in::<f32, K>(&surf, &self.lights_f32, material, pixel, ps, shadow_rays)
                     .cast()
             }
         }
@@ -272,7 +289,7 @@ impl<'a> RayCaster<'a> {
 
     /// The lighting equation at `surf` in precision `R`; shadow rays are
     /// traced in f64 whatever `R` is.
-    fn shade_in<R: Real>(
+    fn shade_in<R: Real, K: Kernel>(
         &self,
         surf: &Surface,
         lights: &[Light<R>],
@@ -291,13 +308,13 @@ impl<'a> RayCaster<'a> {
             ambient: self.scene.render.ambient.cast(),
             model: self.scene.render.model,
         };
-        shade(
+        shade_with::<R, K>(
             &sp,
             material,
             &env,
             |li, s| light_uv(pixel, ps, li, s, lights[li].samples).map(R::of),
-            |_, inc| {
-                if !self.shadows {
+            |li, inc| {
+                if !self.plan.occludable[li] {
                     return R::one();
                 }
                 *shadow_rays += 1;
@@ -329,6 +346,32 @@ impl<'a> RayCaster<'a> {
         } else {
             1.0
         }
+    }
+}
+
+/// The plan a render follows: the scene's, or the general one if forced.
+pub fn plan_for(scene: &Scene, geometry: &Geometry, options: &RenderOptions) -> Plan {
+    let shadows = scene.render.shadows && !options.no_shadows;
+    let spp = options
+        .samples_per_pixel
+        .unwrap_or(scene.render.samples_per_pixel);
+    if options.general {
+        Plan::general(scene, geometry, shadows, spp)
+    } else {
+        Plan::new(scene, geometry, shadows, spp)
+    }
+}
+
+/// A render waiting for its kernel type.
+struct RenderJob<'r, 'a> {
+    caster: &'r RayCaster<'a>,
+    progress: &'r (dyn Fn(u64) + Sync),
+}
+
+impl KernelJob for RenderJob<'_, '_> {
+    type Output = (Film, RenderStats);
+    fn run<K: Kernel>(self) -> Self::Output {
+        self.caster.render_with::<K>(self.progress)
     }
 }
 
