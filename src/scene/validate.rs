@@ -510,7 +510,7 @@ fn object(
     if reach.is_nan() || reach > MAX_COORDINATE {
         return Err(ctx.err(
             &[key("object"), Step::Index(i)],
-            format!("the object reaches {reach:e} from the origin; geometry must lie within +-{MAX_COORDINATE:e}"),
+            format!("the object reaches {reach:.3e} from the origin; geometry must lie within +-{MAX_COORDINATE:e}"),
         ));
     }
     Ok(object)
