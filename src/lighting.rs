@@ -182,6 +182,9 @@ pub fn shade<R: Real>(
 /// equation never produces NaN from finite, validated input.
 pub fn saturate<R: Real>(c: V3<R>) -> V3<R> {
     c.map(|x| {
+        // Under the fuzzer a NaN is a finding, not something to mask.
+        #[cfg(fuzzing)]
+        assert!(!x.is_nan(), "the lighting equation produced NaN");
         if x.is_nan() {
             R::zero()
         } else {

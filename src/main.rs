@@ -209,8 +209,7 @@ fn render(args: RenderArgs) -> Result<()> {
         }),
     };
     if let Some(spp) = args.spp {
-        let k = (spp as f64).sqrt().round() as u32;
-        if spp == 0 || k * k != spp {
+        if spp == 0 || phongref::sampling::exact_sqrt(spp).is_none() {
             return Err(Error::Usage("--spp must be a square k*k >= 1".into()));
         }
     }

@@ -353,6 +353,8 @@ fn hanika_lift(tri: &crate::geometry::Triangle, bary: [f64; 3], p: DVec3, flip: 
 /// Rounds to f32, saturating at the largest finite f32 (EXR receives no
 /// infinities).
 pub fn to_f32(v: f64) -> f32 {
+    #[cfg(fuzzing)]
+    assert!(!v.is_nan(), "a NaN pixel value");
     if v.is_nan() {
         0.0
     } else {

@@ -28,11 +28,16 @@ pub fn unit2(h: u64) -> [f64; 2] {
     ]
 }
 
+/// `k` if `n = k * k`, computed without overflow for every `u32`.
+pub fn exact_sqrt(n: u32) -> Option<u32> {
+    let k = (n as f64).sqrt().round() as u64;
+    (k * k == n as u64).then_some(k as u32)
+}
+
 /// Sample `s` of `n` stratified over [0, 1)^2 and jittered by `jitter`: a
 /// k x k grid when n = k*k, otherwise n strata along u with v free.
 pub fn stratified(s: u32, n: u32, jitter: [f64; 2]) -> [f64; 2] {
-    let k = (n as f64).sqrt().round() as u32;
-    if k * k == n {
+    if let Some(k) = exact_sqrt(n) {
         let (a, b) = (s % k, s / k);
         [
             (a as f64 + jitter[0]) / k as f64,

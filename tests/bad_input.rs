@@ -211,3 +211,120 @@ fn cli_exits_2_and_writes_nothing_on_bad_input() {
     names.sort();
     assert_eq!(names, ["bad.toml", "o.exr", "o.png"]);
 }
+
+/// Found by fuzzing: a sample count near u32::MAX overflowed `k * k` in the
+/// perfect-square check (a panic with overflow checks on).
+#[test]
+fn sample_counts_near_u32_max_are_errors_not_overflows() {
+    for spp in ["4294967295", "4294901761"] {
+        let e = error_of(
+            "[[light]]",
+            &format!("[render]\nsamples_per_pixel = {spp}\n\n[[light]]"),
+        );
+        assert!(
+            e.contains("`render.samples_per_pixel`: must be a square"),
+            "{e}"
+        );
+    }
+    // The largest square that fits is accepted (and not rendered here).
+    let src = GOOD.replacen(
+        "[[light]]",
+        "[render]\nsamples_per_pixel = 4294836225\n\n[[light]]",
+        1,
+    );
+    let scene = Scene::from_source(Path::new("ok.toml"), &src).unwrap();
+    assert_eq!(scene.render.samples_per_pixel, 65535 * 65535);
+    // Light samples near u32::MAX take the strip layout, not an overflow.
+    for n in [u32::MAX, 4294901761, 65535 * 65535] {
+        for s in [0, 1, n / 2, n - 1] {
+            let [u, v] = phongref::sampling::stratified(s, n, [0.5, 0.5]);
+            assert!(
+                (0.0..1.0).contains(&u) && (0.0..1.0).contains(&v),
+                "{s} of {n}"
+            );
+        }
+    }
+}
+
+/// Found by fuzzing: tobj panics on an MTL colour of fewer than three
+/// numbers. MTL lines are now checked first, with the file and line.
+#[test]
+fn malformed_mtl_lines_name_the_mtl_file_and_line() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("m.obj"),
+        "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\n",
+    )
+    .unwrap();
+    let src = GOOD
+        .replace("shape = \"sphere\"", "mesh = \"m.obj\"")
+        .replace("material = \"m\"\n", "");
+    let load = |mtl: &[u8]| {
+        std::fs::write(dir.path().join("m.mtl"), mtl).unwrap();
+        Scene::from_source(&dir.path().join("s.toml"), &src)
+    };
+    for (mtl, expected) in [
+        (
+            &b"newmtl a\nKd 0.1 0.1\n"[..],
+            "m.mtl:2: `Kd` needs 1 or 3 numbers",
+        ),
+        (b"newmtl a\n\nKa\n", "m.mtl:3: `Ka` needs 1 or 3 numbers"),
+        (
+            b"newmtl a\nKs 1 x 1\n",
+            "m.mtl:2: `Ks` needs 1 or 3 numbers",
+        ),
+        (
+            b"newmtl a\nKe 1 1 1 1\n",
+            "m.mtl:2: `Ke` needs 1 or 3 numbers",
+        ),
+        (b"newmtl a\nNs\n", "m.mtl:2: `Ns` needs one number"),
+        (
+            b"newmtl\nKd 1 1 1\n",
+            "m.mtl:1: `newmtl` needs a material name",
+        ),
+        (
+            b"newmtl a\nKd 1 1 1\n\xff",
+            "m.mtl: the MTL file is not valid UTF-8",
+        ),
+    ] {
+        let e = load(mtl).unwrap_err().to_string();
+        assert!(e.contains(expected), "{e}");
+    }
+    // One number is a grey (the MTL format's `Kd r` = `Kd r r r`), and the
+    // statements phongref ignores are ignored even when malformed.
+    let scene = load(b"newmtl a\nKd 0.25\nd\nillum x\nmap_Kd\nNi\nTr 0.5\n").unwrap();
+    let a = scene.material_names.iter().position(|n| n == "a").unwrap();
+    assert_eq!(scene.materials[a].kd.to_f64(), [0.25; 3]);
+}
+
+/// Found while fuzzing: texture-coordinate indices were not checked (tobj's
+/// index arithmetic overflows on a bad relative one), and a polyline `l`
+/// of three or more points became a face.
+#[test]
+fn texture_indices_are_checked_and_polylines_are_not_faces() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = GOOD.replace("shape = \"sphere\"", "mesh = \"m.obj\"");
+    let load = |obj: &str| {
+        std::fs::write(dir.path().join("m.obj"), obj).unwrap();
+        Scene::from_source(&dir.path().join("s.toml"), &src)
+    };
+    let e = load("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/-5 2/1 3/1\n")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("m.obj:5: texture coordinate index -5 is out of range (the file has 1 texture coordinates)"),
+        "{e}"
+    );
+    let e = load("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1/1/1 2 3\n")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("m.obj:4: face corner `1/1/1/1` has more than 3 indices"),
+        "{e}"
+    );
+    let scene = load("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nl 1 2 3 4\nf 1 2 3\n").unwrap();
+    let phongref::scene::Shape::Mesh(mesh) = &scene.objects[0].shape else {
+        unreachable!()
+    };
+    assert_eq!(mesh.len(), 1, "the polyline is not a face");
+}

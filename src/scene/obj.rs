@@ -58,28 +58,38 @@ struct Scan {
 }
 
 fn scan(path: &Path, text: &str) -> Result<Scan> {
-    let (mut v, mut vn) = (0i64, 0i64);
+    let (mut v, mut vt, mut vn) = (0i64, 0i64, 0i64);
     let mut faces = Vec::new();
     for (n, line) in text.lines().enumerate() {
         let mut words = line.split_whitespace();
         match words.next() {
             Some("v") => v += 1,
+            Some("vt") => vt += 1,
             Some("vn") => vn += 1,
-            Some("f") => faces.push((n + 1, line, v, vn)),
+            Some("f") => faces.push((n + 1, line, [v, vt, vn])),
             _ => {}
         }
     }
     let mut all = !faces.is_empty();
     // Negative indices count back from the vertices defined so far;
-    // positive ones may name any vertex of the file.
-    for &(n, line, v_here, vn_here) in &faces {
+    // positive ones may name any vertex of the file. Texture coordinates
+    // are not used, but tobj resolves them: unchecked, a bad one overflows
+    // its index arithmetic.
+    for &(n, line, here) in &faces {
         let corners: Vec<&str> = line.split_whitespace().skip(1).collect();
         if corners.len() < 3 {
             return Err(Error::at_line(path, n, "a face needs at least 3 vertices"));
         }
         for corner in corners {
+            if corner.split('/').count() > 3 {
+                return Err(Error::at_line(
+                    path,
+                    n,
+                    format!("face corner `{corner}` has more than 3 indices"),
+                ));
+            }
             let mut parts = corner.split('/');
-            let vi = parse_index(path, n, parts.next(), (v, v_here), "vertex")?;
+            let vi = parse_index(path, n, parts.next(), (v, here[0]), "vertex")?;
             if vi.is_none() {
                 return Err(Error::at_line(
                     path,
@@ -87,8 +97,8 @@ fn scan(path: &Path, text: &str) -> Result<Scan> {
                     format!("face corner `{corner}` has no vertex index"),
                 ));
             }
-            let _vt = parts.next();
-            let ni = parse_index(path, n, parts.next(), (vn, vn_here), "normal")?;
+            parse_index(path, n, parts.next(), (vt, here[1]), "texture coordinate")?;
+            let ni = parse_index(path, n, parts.next(), (vn, here[2]), "normal")?;
             all &= ni.is_some();
         }
     }
@@ -152,8 +162,26 @@ pub(super) fn load(
         ignore_points: true,
         ignore_lines: true,
     };
-    let (models, mtl) = tobj::load_obj(path, &options)
-        .map_err(|e| Error::in_file(path, format!("cannot load the OBJ: {e}")))?;
+    // The MTL goes through `mtl_text` first; its first error is kept here
+    // (tobj would only say that some MTL failed).
+    let mtl_error = std::cell::RefCell::new(None);
+    let dir = path.parent().unwrap_or(Path::new(""));
+    let loaded = tobj::load_obj_buf(&mut without_lines(&text).as_bytes(), &options, |lib| {
+        let lib = dir.join(lib);
+        match mtl_text(&lib) {
+            Ok(Some(text)) => tobj::load_mtl_buf(&mut text.as_bytes()),
+            Ok(None) => Err(tobj::LoadError::OpenFileFailed),
+            Err(e) => {
+                mtl_error.borrow_mut().get_or_insert(e);
+                Err(tobj::LoadError::MaterialParseError)
+            }
+        }
+    });
+    if let Some(e) = mtl_error.into_inner() {
+        return Err(e);
+    }
+    let (models, mtl) =
+        loaded.map_err(|e| Error::in_file(path, format!("cannot load the OBJ: {e}")))?;
     // A missing or unreadable MTL is not fatal: its faces get the default
     // material, as faces with no `usemtl` do.
     let mtl = mtl.unwrap_or_default();
@@ -177,6 +205,56 @@ pub(super) fn load(
         )?);
     }
     Ok(mesh)
+}
+
+/// The OBJ with its polyline (`l`) statements blanked: lines are not
+/// surfaces, and tobj would turn one of three or more points into a face.
+fn without_lines(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for line in text.lines() {
+        if line.split_whitespace().next() != Some("l") {
+            out.push_str(line);
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// The MTL file `path` reduced to what phongref reads (`newmtl`, `Ka`,
+/// `Kd`, `Ks`, `Ke`, `Ns`; other statements become blank lines), checked
+/// line by line, with a one-number colour `Kd r` expanded to `Kd r r r` as
+/// the MTL format defines. `None` if it cannot be read: not fatal. tobj
+/// itself panics on a colour of fewer than three numbers.
+fn mtl_text(path: &Path) -> Result<Option<String>> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(text) => text,
+        Err(e) if e.kind() == std::io::ErrorKind::InvalidData => {
+            return Err(Error::in_file(path, "the MTL file is not valid UTF-8"))
+        }
+        Err(_) => return Ok(None),
+    };
+    let mut out = String::with_capacity(text.len());
+    for (n, line) in text.lines().enumerate() {
+        let err = |m: String| Error::at_line(path, n + 1, m);
+        let words: Vec<&str> = line.split_whitespace().collect();
+        let numbers = || words[1..].iter().all(|w| w.parse::<f64>().is_ok());
+        match words.first().copied() {
+            Some("newmtl") if words.len() == 1 => {
+                return Err(err("`newmtl` needs a material name".into()))
+            }
+            Some("newmtl") => out.push_str(line.trim()),
+            Some(k @ ("Ka" | "Kd" | "Ks" | "Ke")) => match words.len() {
+                2 if numbers() => out.push_str(&format!("{k} {0} {0} {0}", words[1])),
+                4 if numbers() => out.push_str(line.trim()),
+                _ => return Err(err(format!("`{k}` needs 1 or 3 numbers"))),
+            },
+            Some("Ns") if words.len() == 2 && numbers() => out.push_str(line.trim()),
+            Some("Ns") => return Err(err("`Ns` needs one number".into())),
+            _ => {}
+        }
+        out.push('\n');
+    }
+    Ok(Some(out))
 }
 
 fn mtl_material(path: &Path, m: &tobj::Material) -> Result<Material<f64>> {

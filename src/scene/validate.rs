@@ -202,8 +202,7 @@ fn camera(ctx: &Ctx, c: &CameraDef) -> Result<Camera> {
 
 fn render(ctx: &Ctx, r: &RenderDef) -> Result<Render> {
     let p = |k: &str| vec![key("render"), key(k)];
-    let k = (r.samples_per_pixel as f64).sqrt().round() as u32;
-    if r.samples_per_pixel == 0 || k * k != r.samples_per_pixel {
+    if r.samples_per_pixel == 0 || crate::sampling::exact_sqrt(r.samples_per_pixel).is_none() {
         return Err(ctx.err(
             &p("samples_per_pixel"),
             "must be a square k*k >= 1 (1, 4, 9, 16, ...)",

@@ -1,0 +1,57 @@
+//! What both fuzz targets share: a scratch folder and the render check.
+
+use std::path::PathBuf;
+
+use phongref::pipeline::Prepared;
+use phongref::raycast::{Precision, RenderOptions};
+
+/// A scratch folder for this process (the input is written there, since
+/// scenes load their meshes from files), with `files` written once.
+pub fn scratch(tag: &str, files: &[(&str, &str)]) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("phongref-fuzz-{tag}-{}", std::process::id()));
+    for (name, text) in files {
+        let path = dir.join(name);
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        std::fs::write(path, text).unwrap();
+    }
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Renders in f64 and f32 and checks every pixel: finite colour, coverage
+/// in [0, 1]. `options` caps the work.
+pub fn render_and_check(prepared: &Prepared, options: &RenderOptions) {
+    for precision in [Precision::F64, Precision::F32] {
+        let options = RenderOptions {
+            precision,
+            ..options.clone()
+        };
+        let (film, _) = prepared.render(&options, &|_| {});
+        let cam = &prepared.scene.camera;
+        assert_eq!(film.rgb.len(), 3 * cam.width as usize * cam.height as usize);
+        assert!(
+            film.rgb.iter().all(|v| v.is_finite()),
+            "non-finite pixel ({precision:?})"
+        );
+        assert!(
+            film.alpha.iter().all(|a| (0.0..=1.0).contains(a)),
+            "coverage outside [0, 1] ({precision:?})"
+        );
+    }
+}
+
+/// An error must say what is wrong and name the file it is about (the
+/// scene, the OBJ, its MTL, ...).
+pub fn check_error(e: &phongref::Error) {
+    let msg = e.to_string();
+    let file = match e {
+        phongref::Error::Input { at, message } => {
+            assert!(!message.trim().is_empty(), "empty error message: {msg}");
+            at.file.clone()
+        }
+        phongref::Error::Io { path, .. } => Some(path.clone()),
+        phongref::Error::Usage(_) => None,
+    };
+    let file = file.unwrap_or_else(|| panic!("the error names no file: {msg}"));
+    assert!(msg.contains(&*file.display().to_string()), "{msg}");
+}
