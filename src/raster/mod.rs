@@ -164,12 +164,11 @@ impl<'a> Rasterizer<'a> {
         let mut facing = vec![0u8; self.mesh.tris.len()];
         let cov = self.coverage(&view, &verts);
         let c = cov.run(&depth, &mut facing);
-        let keys: Vec<u64> = depth.0.into_par_iter().map(|k| k.into_inner()).collect();
         let frame = resolve::Frame {
             r: self,
             view: &view,
             verts: &verts,
-            keys: &keys,
+            keys: &depth.0,
             facing: &facing,
             id_mask: (1u64 << cov.id_bits) - 1,
         };

@@ -8,7 +8,7 @@
 //! vertex of a visible triangle and side (`gouraud`), or per pixel
 //! (`phong`).
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -29,80 +29,129 @@ pub(crate) struct Frame<'a> {
     /// Transformed vertices.
     pub verts: &'a [ClipVertex],
     /// Per pixel, the depth-buffer key, or [`EMPTY`].
-    pub keys: &'a [u64],
+    pub keys: &'a [AtomicU64],
     /// Per triangle, 1 if front-facing.
     pub facing: &'a [u8],
     /// Mask of a key's triangle bits.
     pub id_mask: u64,
 }
 
+/// The covered pixels as `triangle << 32 | pixel`, sorted by triangle (then
+/// pixel), and where each triangle's run starts (with the end appended).
+/// Shading in this order walks the mesh almost sequentially instead of
+/// jumping through it pixel by pixel.
+/// Triangle runs per parallel work item in the shading pass.
+const RUNS_PER_TASK: usize = 512;
+
+struct Visible {
+    entries: Vec<u64>,
+    runs: Vec<usize>,
+}
+
+impl Visible {
+    fn triangle(&self, i: usize) -> usize {
+        (self.entries[i] >> 32) as usize
+    }
+    fn pixel(&self, i: usize) -> usize {
+        (self.entries[i] & 0xffff_ffff) as usize
+    }
+}
+
 impl Frame<'_> {
     /// The image, the number of covered pixels and of evaluations.
     pub fn shade(&self, mode: Mode) -> (Film, u64, u64) {
-        match mode {
-            Mode::Flat => {
-                let (colors, evals) = self.flat_colors();
-                let (film, n) = self.fill(|_, t| colors[t]);
-                (film, n, evals)
-            }
-            Mode::Gouraud => {
-                let (colors, evals) = self.vertex_colors();
-                let (film, n) = self.fill(|px, t| {
-                    let side = self.side(t);
-                    let lam = self.barycentrics(px, t);
-                    let mut c = [0.0f64; 3];
-                    for (k, &v) in self.r.mesh.tris[t].iter().enumerate() {
-                        let col = colors[v as usize][side];
-                        for i in 0..3 {
-                            c[i] += lam[k] * col[i] as f64;
-                        }
-                    }
-                    c.map(to_f32)
-                });
-                (film, n, evals)
-            }
+        let vis = self.visible();
+        let (colors, evals) = match mode {
+            Mode::Flat => self.flat(&vis),
+            Mode::Gouraud => self.gouraud(&vis),
             Mode::Phong => {
-                let (film, n) = self.fill(|px, t| self.phong(px, t));
-                (film, n, n)
+                let c = self.per_run(&vis, |t, px| self.phong(px, t));
+                let n = c.len() as u64;
+                (c, n)
             }
+        };
+        (self.film(&vis, &colors), vis.entries.len() as u64, evals)
+    }
+
+    /// The covered pixels, grouped by triangle.
+    fn visible(&self) -> Visible {
+        let w = self.view.width as usize;
+        let parts: Vec<Vec<u64>> = self
+            .keys
+            .par_chunks((16 * w).max(1))
+            .enumerate()
+            .map(|(block, keys)| {
+                let first = block * 16 * w;
+                let mut out = Vec::new();
+                for (i, k) in keys.iter().enumerate() {
+                    let key = k.load(Ordering::Relaxed);
+                    if key != EMPTY {
+                        out.push(((key & self.id_mask) << 32) | (first + i) as u64);
+                    }
+                }
+                out
+            })
+            .collect();
+        let mut entries = parts.concat();
+        radix_sort_high(&mut entries, 64 - self.id_mask.leading_zeros());
+        let mut runs: Vec<usize> = (0..entries.len())
+            .filter(|&i| i == 0 || entries[i] >> 32 != entries[i - 1] >> 32)
+            .collect();
+        runs.push(entries.len());
+        Visible { entries, runs }
+    }
+
+    /// `color(triangle, pixel)` for every visible entry, in order, a group
+    /// of triangle runs per work item.
+    fn per_run(
+        &self,
+        vis: &Visible,
+        color: impl Fn(usize, [u32; 2]) -> [f32; 3] + Sync,
+    ) -> Vec<[f32; 3]> {
+        let w = self.view.width as usize;
+        let groups: Vec<Vec<[f32; 3]>> = vis
+            .runs
+            .par_chunks(RUNS_PER_TASK)
+            .enumerate()
+            .map(|(g, starts)| {
+                let end = vis.runs.get((g + 1) * RUNS_PER_TASK).copied();
+                let end = end.unwrap_or(vis.entries.len());
+                let mut out = Vec::with_capacity(end - starts[0]);
+                let mut t = 0;
+                for i in starts[0]..end {
+                    if i == starts[0] || vis.entries[i] >> 32 != vis.entries[i - 1] >> 32 {
+                        t = vis.triangle(i);
+                    }
+                    let px = vis.pixel(i);
+                    out.push(color(t, [(px % w) as u32, (px / w) as u32]));
+                }
+                out
+            })
+            .collect();
+        groups.concat()
+    }
+
+    /// The film: the background, then every visible pixel's colour.
+    fn film(&self, vis: &Visible, colors: &[[f32; 3]]) -> Film {
+        let (w, h) = (self.view.width, self.view.height);
+        let mut film = Film::new(w, h);
+        let bg = self.r.scene.render.background.to_f64().map(to_f32);
+        if bg.map(f32::to_bits) != [0; 3] {
+            film.rgb
+                .par_chunks_mut(3 * 4096)
+                .for_each(|c| c.chunks_mut(3).for_each(|p| p.copy_from_slice(&bg)));
         }
+        for (i, c) in colors.iter().enumerate() {
+            let px = vis.pixel(i);
+            film.rgb[3 * px..3 * px + 3].copy_from_slice(c);
+            film.alpha[px] = 1.0;
+        }
+        film
     }
 
     /// 1 for a back face lit from behind (two-sided), else 0.
     fn side(&self, t: usize) -> usize {
         (self.facing[t] == 0 && self.r.scene.render.two_sided) as usize
-    }
-
-    /// The film: background where no triangle was kept, else `color` of the
-    /// pixel (x, y) and its triangle; and the number of covered pixels.
-    fn fill(&self, color: impl Fn([u32; 2], usize) -> [f32; 3] + Sync) -> (Film, u64) {
-        let (w, h) = (self.view.width, self.view.height);
-        let mut film = Film::new(w, h);
-        let bg = self.r.scene.render.background.to_f64().map(to_f32);
-        let covered = film
-            .rgb
-            .par_chunks_mut(3 * w as usize)
-            .zip(film.alpha.par_chunks_mut(w as usize))
-            .enumerate()
-            .map(|(y, (rgb, alpha))| {
-                let mut n = 0;
-                for x in 0..w as usize {
-                    let key = self.keys[y * w as usize + x];
-                    let (c, a) = if key == EMPTY {
-                        (bg, 0.0)
-                    } else {
-                        n += 1;
-                        let t = (key & self.id_mask) as usize;
-                        (color([x as u32, y as u32], t), 1.0)
-                    };
-                    rgb[3 * x..3 * x + 3].copy_from_slice(&c);
-                    alpha[x] = a;
-                }
-                n
-            })
-            .sum();
-        debug_assert!(h == 0 || film.alpha.len() == (w * h) as usize);
-        (film, covered)
     }
 
     /// Perspective-correct barycentrics of triangle `t` at the centre of
@@ -142,16 +191,15 @@ impl Frame<'_> {
         self.eval(p, n, self.r.mesh.materials[t])
     }
 
-    /// Flat colours of the triangles some pixel kept, and how many.
-    fn flat_colors(&self) -> (Vec<[f32; 3]>, u64) {
-        let seen = self.mark(self.r.mesh.tris.len(), |t, mark| mark(t));
-        let colors: Vec<[f32; 3]> = (0..self.r.mesh.tris.len())
-            .into_par_iter()
-            .with_min_len(1024)
-            .map(|t| {
-                if !seen[t].load(Ordering::Relaxed) {
-                    return [0.0; 3];
-                }
+    /// One evaluation per visible triangle, at its centroid with its
+    /// geometric normal.
+    fn flat(&self, vis: &Visible) -> (Vec<[f32; 3]>, u64) {
+        let colors: Vec<[f32; 3]> = vis
+            .runs
+            .par_windows(2)
+            .with_min_len(RUNS_PER_TASK)
+            .map(|run| {
+                let t = vis.triangle(run[0]);
                 let c = self.r.mesh.corners(t);
                 let centroid = (c[0].p + c[1].p + c[2].p) / 3.0;
                 let ng = face_normal(c.map(|v| v.p));
@@ -159,22 +207,45 @@ impl Frame<'_> {
                 self.eval(centroid, n, self.r.mesh.materials[t])
             })
             .collect();
-        (colors, count(&seen))
+        let mut out = Vec::with_capacity(vis.entries.len());
+        for (run, c) in vis.runs.windows(2).zip(&colors) {
+            out.extend(std::iter::repeat_n(*c, run[1] - run[0]));
+        }
+        (out, colors.len() as u64)
     }
 
-    /// Per vertex, its front and back colours, each evaluated only if a
-    /// kept triangle shows that side of it; and the number of evaluations.
-    fn vertex_colors(&self) -> (Vec<[[f32; 3]; 2]>, u64) {
-        let nv = self.r.mesh.vertices.len();
-        let sides = self.mark(2 * nv, |t, mark| {
+    /// Vertex colours (each side of a vertex evaluated once, and only if a
+    /// visible triangle shows it), interpolated perspective-correctly.
+    fn gouraud(&self, vis: &Visible) -> (Vec<[f32; 3]>, u64) {
+        let (colors, evals) = self.vertex_colors(vis);
+        let c = self.per_run(vis, |t, px| {
             let side = self.side(t);
-            for &v in &self.r.mesh.tris[t] {
-                mark(2 * v as usize + side);
+            let lam = self.barycentrics(px, t);
+            let mut c = [0.0f64; 3];
+            for (k, &v) in self.r.mesh.tris[t].iter().enumerate() {
+                let col = colors[v as usize][side];
+                for i in 0..3 {
+                    c[i] += lam[k] * col[i] as f64;
+                }
             }
+            c.map(to_f32)
         });
-        let colors = self
-            .r
-            .mesh
+        (c, evals)
+    }
+
+    /// Per vertex, its front and back colours where needed, and the number
+    /// of evaluations.
+    fn vertex_colors(&self, vis: &Visible) -> (Vec<[[f32; 3]; 2]>, u64) {
+        let mesh = &self.r.mesh;
+        let mut needed = vec![false; 2 * mesh.vertices.len()];
+        for run in vis.runs.windows(2) {
+            let t = vis.triangle(run[0]);
+            let side = self.side(t);
+            for &v in &mesh.tris[t] {
+                needed[2 * v as usize + side] = true;
+            }
+        }
+        let colors = mesh
             .vertices
             .par_iter()
             .enumerate()
@@ -182,37 +253,14 @@ impl Frame<'_> {
             .map(|(i, v)| {
                 let mut out = [[0.0; 3]; 2];
                 for (side, sign) in [(0, 1.0), (1, -1.0)] {
-                    if sides[2 * i + side].load(Ordering::Relaxed) {
+                    if needed[2 * i + side] {
                         out[side] = self.eval(v.p, v.n_unit * sign, v.material);
                     }
                 }
                 out
             })
             .collect();
-        (colors, count(&sides))
-    }
-
-    /// `n` flags, set by `visit(triangle, mark)` for the triangle of every
-    /// covered pixel. Racing threads only ever store `true`.
-    fn mark(&self, n: usize, visit: impl Fn(usize, &dyn Fn(usize)) + Sync) -> Vec<AtomicBool> {
-        let flags: Vec<AtomicBool> = (0..n)
-            .into_par_iter()
-            .with_min_len(1 << 14)
-            .map(|_| AtomicBool::new(false))
-            .collect();
-        self.keys.par_chunks(4096).for_each(|keys| {
-            let mut last = EMPTY;
-            for &key in keys {
-                // Neighbouring pixels mostly keep the same triangle.
-                if key == EMPTY || key == last {
-                    continue;
-                }
-                last = key;
-                let t = (key & self.id_mask) as usize;
-                visit(t, &|i| flags[i].store(true, Ordering::Relaxed));
-            }
-        });
-        flags
+        (colors, needed.iter().filter(|&&x| x).count() as u64)
     }
 
     /// The lighting equation in f32 at `p` with unit normal `n`, the view
@@ -251,10 +299,28 @@ fn face_normal(p: [DVec3; 3]) -> DVec3 {
     (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero()
 }
 
-fn count(flags: &[AtomicBool]) -> u64 {
-    flags
-        .par_iter()
-        .with_min_len(1 << 14)
-        .filter(|f| f.load(Ordering::Relaxed))
-        .count() as u64
+/// Sorts by the high 32 bits (of which the low `bits` are used), stably:
+/// a least-significant-digit radix sort, 11 bits a pass.
+fn radix_sort_high(v: &mut Vec<u64>, bits: u32) {
+    const DIGIT: u32 = 11;
+    let mut tmp = vec![0u64; v.len()];
+    let mut shift = 32;
+    while shift < 32 + bits {
+        let digit = |x: u64| ((x >> shift) & ((1 << DIGIT) - 1)) as usize;
+        let mut start = vec![0usize; 1 << DIGIT];
+        for &x in v.iter() {
+            start[digit(x)] += 1;
+        }
+        let mut sum = 0;
+        for s in start.iter_mut() {
+            (*s, sum) = (sum, sum + *s);
+        }
+        for &x in v.iter() {
+            let d = digit(x);
+            tmp[start[d]] = x;
+            start[d] += 1;
+        }
+        std::mem::swap(v, &mut tmp);
+        shift += DIGIT;
+    }
 }
