@@ -1,1 +1,120 @@
-fn main() {}
+//! One 1024 x 1024 frame in `gouraud` and `phong` mode: a procedural mesh
+//! (a finely tessellated sphere on a floor), and the OBJ named by
+//! `$PHONGREF_BENCH_MESH` when set (framed as in BVH_BENCH.md, two lights).
+//!
+//! `cargo bench --bench raster`; `PHONGREF_BENCH_MESH=../shared/meshes/dragon.obj cargo bench --bench raster`.
+
+use std::path::{Path, PathBuf};
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use glam::DVec3;
+use phongref::geometry::Geometry;
+use phongref::raster::{Mode, Rasterizer};
+use phongref::scene::Scene;
+
+const LIGHTS: &str = r#"
+[render]
+ambient = [0.1, 0.1, 0.1]
+
+[[light]]
+kind = "point"
+position = [3.0, 5.0, 4.0]
+color = [0.8, 0.8, 0.8]
+
+[[light]]
+kind = "directional"
+direction = [-0.3, -1.0, -0.5]
+color = [0.4, 0.4, 0.4]
+
+[[material]]
+name = "m"
+ka = [0.2, 0.2, 0.2]
+kd = [0.7, 0.6, 0.5]
+ks = [0.5, 0.5, 0.5]
+shininess = 30.0
+"#;
+
+const CAMERA: &str = r#"
+[camera]
+eye = [0.0, 1.0, 4.0]
+look_at = [0.0, 0.0, 0.0]
+up = [0.0, 1.0, 0.0]
+fov_y = 45.0
+width = 1024
+height = 1024
+near = 0.01
+far = 100.0
+"#;
+
+/// About 262k triangles of sphere and a floor.
+fn procedural() -> Scene {
+    let src = format!(
+        r#"{CAMERA}{LIGHTS}
+[[object]]
+shape = "sphere"
+center = [0.0, 0.0, 0.0]
+radius = 1.2
+tessellation = {{ kind = "uv", stacks = 256, slices = 512 }}
+material = "m"
+
+[[object]]
+shape = "plane"
+center = [0.0, -1.2, 0.0]
+normal = [0.0, 1.0, 0.0]
+size = [8.0, 8.0]
+material = "m"
+"#
+    );
+    Scene::from_source(Path::new("procedural.toml"), &src).expect("procedural scene")
+}
+
+/// The mesh at `path`, framed by BVH_BENCH.md's camera: eye at
+/// c + r (0, 0.3, 2.5) looking at c, fov 45.
+fn mesh_scene(path: &Path) -> Scene {
+    let mesh = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+    let src = format!(
+        "{CAMERA}{LIGHTS}\n[[object]]\nmesh = {:?}\nmaterial = \"m\"\n",
+        mesh.display().to_string()
+    );
+    let mut scene = Scene::from_source(Path::new("mesh.toml"), &src).expect("mesh scene");
+    let g = Geometry::build(&scene, true);
+    let points = g.triangles.iter().flat_map(|t| t.p);
+    let (lo, hi) = points.fold((DVec3::MAX, DVec3::MIN), |(lo, hi), p| {
+        (lo.min(p), hi.max(p))
+    });
+    let (c, r) = ((lo + hi) / 2.0, (hi - lo).length() / 2.0);
+    let cam = &mut scene.camera;
+    cam.eye = c + DVec3::new(0.0, 0.3, 2.5) * r;
+    cam.look_at = c;
+    cam.near = 0.05 * r;
+    cam.far = 10.0 * r;
+    for l in &mut scene.lights {
+        if let phongref::light::Emitter::Point { position } = &mut l.emitter {
+            *position = phongref::real::V3::from_dvec(c + DVec3::new(1.5, 2.5, 1.5) * r);
+        }
+    }
+    scene
+}
+
+fn bench_scene(c: &mut Criterion, name: &str, scene: &Scene) {
+    let geometry = Geometry::build(scene, true);
+    let r = Rasterizer::new(scene, &geometry);
+    let mut group = c.benchmark_group(name);
+    group.sample_size(10);
+    for mode in [Mode::Gouraud, Mode::Phong] {
+        group.bench_function(mode.name(), |b| b.iter(|| r.draw(mode)));
+    }
+    group.finish();
+}
+
+fn benches(c: &mut Criterion) {
+    bench_scene(c, "raster_procedural_1024", &procedural());
+    if let Some(path) = std::env::var_os("PHONGREF_BENCH_MESH") {
+        let path = PathBuf::from(path);
+        let name = path.file_stem().unwrap_or_default().to_string_lossy();
+        bench_scene(c, &format!("raster_{name}_1024"), &mesh_scene(&path));
+    }
+}
+
+criterion_group!(raster, benches);
+criterion_main!(raster);

@@ -330,16 +330,15 @@ fn raster_frames(args: &RasterArgs) -> Result<RasterRun> {
     let load_s = start.elapsed().as_secs_f64();
     let progress = Progress::new(args.repeat as u64);
     let mut times = Vec::with_capacity(args.repeat as usize);
-    let mut last = None;
+    let mut film = phongref::film::Film::new(0, 0);
+    let mut stats = RasterStats::default();
     for _ in 0..args.repeat {
         let start = Instant::now();
-        let frame = rasterizer.draw(args.mode);
+        stats = rasterizer.draw_into(args.mode, &mut film);
         times.push(start.elapsed().as_secs_f64() * 1e3);
-        last = Some(frame);
         progress.inc(1);
     }
     progress.finish();
-    let (film, stats) = last.ok_or_else(|| Error::Usage("--repeat must be at least 1".into()))?;
     drop(rasterizer);
     Ok(RasterRun {
         scene,

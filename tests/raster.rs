@@ -825,3 +825,72 @@ fn frames_have_the_same_bits_on_one_and_two_threads() {
         assert_eq!(a.alpha, b.alpha);
     }
 }
+
+#[test]
+fn reused_buffers_give_the_same_frame() {
+    let s = scene(&objects_scene("model = \"blinn\""));
+    let g = Geometry::build(&s, true);
+    let r = Rasterizer::new(&s, &g);
+    let (first, stats) = r.draw(Mode::Gouraud);
+    // A film of another size and stale contents is resized and rewritten.
+    let mut film = Film::new(3, 2);
+    film.rgb.fill(7.0);
+    for mode in [Mode::Phong, Mode::Gouraud] {
+        let again = r.draw_into(mode, &mut film);
+        if mode == Mode::Gouraud {
+            assert_eq!(again, stats);
+        }
+    }
+    assert_eq!(film, first);
+}
+
+#[test]
+fn the_raster_command_writes_images_and_one_json_object() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let scene_path = dir.path().join("s.toml");
+    std::fs::write(&scene_path, objects_scene("model = \"blinn\"")).expect("write scene");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_phongref"))
+        .current_dir(dir.path())
+        .args([
+            "raster", "s.toml", "--mode", "phong", "--repeat", "3", "--json",
+        ])
+        .output()
+        .expect("run phongref");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    let obj = v.as_object().expect("an object");
+    let mut keys: Vec<&str> = obj.keys().map(|k| k.as_str()).collect();
+    keys.sort();
+    let want = [
+        "frame_ms",
+        "load_s",
+        "mode",
+        "pixels_shaded",
+        "threads",
+        "triangles",
+    ];
+    assert_eq!(keys, want);
+    assert_eq!(obj["mode"], "phong");
+    let film = Film::read_exr(&dir.path().join("out/s-phong.exr")).expect("the EXR");
+    let covered = film.alpha.iter().filter(|&&a| a == 1.0).count() as u64;
+    assert_eq!(obj["pixels_shaded"].as_u64(), Some(covered));
+    assert!(dir.path().join("out/s-phong.png").is_file());
+    // Bad input is an error with exit code 2, never a panic.
+    for args in [
+        vec!["raster", "s.toml", "--mode", "phong", "--repeat", "0"],
+        vec!["raster", "s.toml", "--mode", "phong", "--threads", "0"],
+        vec!["raster", "missing.toml", "--mode", "flat"],
+    ] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_phongref"))
+            .current_dir(dir.path())
+            .args(&args)
+            .output()
+            .expect("run phongref");
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains("error"));
+    }
+}

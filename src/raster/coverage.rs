@@ -106,13 +106,13 @@ impl Viewport {
         ]
     }
 
-    /// Every vertex of `mesh`, transformed in parallel.
-    pub fn transform(&self, mesh: &IndexedMesh) -> Vec<ClipVertex> {
-        mesh.vertices
-            .par_iter()
+    /// Every vertex of `mesh`, transformed in parallel into `out`.
+    pub fn transform_into(&self, mesh: &IndexedMesh, out: &mut Vec<ClipVertex>) {
+        out.resize(mesh.vertices.len(), ClipVertex::default());
+        out.par_iter_mut()
+            .zip(&mesh.vertices)
             .with_min_len(4096)
-            .map(|v| self.vertex(v.p))
-            .collect()
+            .for_each(|(o, v)| *o = self.vertex(v.p));
     }
 }
 

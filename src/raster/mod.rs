@@ -25,7 +25,8 @@ mod coverage;
 mod mesh;
 mod resolve;
 
-use std::sync::atomic::{AtomicU32, AtomicU64};
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+use std::sync::Mutex;
 
 use rayon::prelude::*;
 
@@ -103,6 +104,17 @@ pub struct Rasterizer<'a> {
     ambient: V3<f32>,
     /// Per light, its fixed area-light sample positions (empty otherwise).
     light_uv: Vec<Vec<[f32; 2]>>,
+    /// Buffers kept from frame to frame, as a GL context keeps its
+    /// framebuffer: fresh allocations of this size cost page faults.
+    scratch: Mutex<Scratch>,
+}
+
+/// Per-frame buffers, reused.
+#[derive(Default)]
+struct Scratch {
+    verts: Vec<coverage::ClipVertex>,
+    depth: Vec<AtomicU64>,
+    facing: Vec<u8>,
 }
 
 /// Position of sample `s` of `n` of area light `light` in the rasterizer:
@@ -142,6 +154,7 @@ impl<'a> Rasterizer<'a> {
             materials: scene.materials.iter().map(|m| m.cast()).collect(),
             ambient: scene.render.ambient.cast(),
             light_uv,
+            scratch: Mutex::new(Scratch::default()),
         }
     }
 
@@ -157,31 +170,47 @@ impl<'a> Rasterizer<'a> {
 
     /// Draws one frame in `mode` on the current rayon pool.
     pub fn draw(&self, mode: Mode) -> (Film, RasterStats) {
+        let mut film = Film::new(0, 0);
+        let stats = self.draw_into(mode, &mut film);
+        (film, stats)
+    }
+
+    /// Draws one frame in `mode` into `film` (resized to the camera's image
+    /// if needed, every pixel rewritten), reusing its memory.
+    pub fn draw_into(&self, mode: Mode, film: &mut Film) -> RasterStats {
         let view = Viewport::new(&self.scene.camera);
         let pixels = view.width as usize * view.height as usize;
-        let verts = view.transform(&self.mesh);
-        let depth = DepthBuffer(par_vec(pixels, || AtomicU64::new(EMPTY)));
-        let mut facing = vec![0u8; self.mesh.tris.len()];
-        let cov = self.coverage(&view, &verts);
-        let c = cov.run(&depth, &mut facing);
+        let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
+        let scratch = &mut *guard;
+        view.transform_into(&self.mesh, &mut scratch.verts);
+        reset(
+            &mut scratch.depth,
+            pixels,
+            || AtomicU64::new(EMPTY),
+            |a| a.store(EMPTY, Ordering::Relaxed),
+        );
+        scratch.facing.resize(self.mesh.tris.len(), 0);
+        let depth = DepthBuffer(std::mem::take(&mut scratch.depth));
+        let cov = self.coverage(&view, &scratch.verts);
+        let c = cov.run(&depth, &mut scratch.facing);
         let frame = resolve::Frame {
             r: self,
             view: &view,
-            verts: &verts,
+            verts: &scratch.verts,
             keys: &depth.0,
-            facing: &facing,
+            facing: &scratch.facing,
             id_mask: (1u64 << cov.id_bits) - 1,
         };
-        let (film, pixels_shaded, evaluations) = frame.shade(mode);
-        let stats = RasterStats {
+        let (pixels_shaded, evaluations) = frame.shade(mode, film);
+        scratch.depth = depth.0;
+        RasterStats {
             triangles: self.mesh.tris.len() as u64,
             drawn: c.drawn,
             clipped: c.clipped,
             fragments: c.fragments,
             pixels_shaded,
             evaluations,
-        };
-        (film, stats)
+        }
     }
 
     /// How many triangles cover each pixel centre, without the depth test,
@@ -191,7 +220,8 @@ impl<'a> Rasterizer<'a> {
     pub fn fragment_counts(&self) -> Vec<u32> {
         let view = Viewport::new(&self.scene.camera);
         let pixels = view.width as usize * view.height as usize;
-        let verts = view.transform(&self.mesh);
+        let mut verts = Vec::new();
+        view.transform_into(&self.mesh, &mut verts);
         let counter = Counter(par_vec(pixels, || AtomicU32::new(0)));
         let mut facing = vec![0u8; self.mesh.tris.len()];
         self.coverage(&view, &verts).run(&counter, &mut facing);
@@ -209,6 +239,21 @@ impl<'a> Rasterizer<'a> {
             verts,
             id_bits: coverage::id_bits(self.mesh.tris.len()),
         }
+    }
+}
+
+/// Makes `v` hold `n` values: reset in place with `clear` when it already
+/// has `n`, else made anew by `make`.
+fn reset<T: Send + Sync>(
+    v: &mut Vec<T>,
+    n: usize,
+    make: impl Fn() -> T + Sync + Send,
+    clear: impl Fn(&T) + Sync + Send,
+) {
+    if v.len() == n {
+        v.par_iter().with_min_len(1 << 14).for_each(clear);
+    } else {
+        *v = par_vec(n, make);
     }
 }
 

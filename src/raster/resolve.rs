@@ -58,8 +58,9 @@ impl Visible {
 }
 
 impl Frame<'_> {
-    /// The image, the number of covered pixels and of evaluations.
-    pub fn shade(&self, mode: Mode) -> (Film, u64, u64) {
+    /// Writes the image into `film`; returns the number of covered pixels
+    /// and of evaluations.
+    pub fn shade(&self, mode: Mode, film: &mut Film) -> (u64, u64) {
         let vis = self.visible();
         let (colors, evals) = match mode {
             Mode::Flat => self.flat(&vis),
@@ -70,7 +71,8 @@ impl Frame<'_> {
                 (c, n)
             }
         };
-        (self.film(&vis, &colors), vis.entries.len() as u64, evals)
+        self.film(&vis, &colors, film);
+        (vis.entries.len() as u64, evals)
     }
 
     /// The covered pixels, grouped by triangle.
@@ -132,21 +134,21 @@ impl Frame<'_> {
     }
 
     /// The film: the background, then every visible pixel's colour.
-    fn film(&self, vis: &Visible, colors: &[[f32; 3]]) -> Film {
+    fn film(&self, vis: &Visible, colors: &[[f32; 3]], film: &mut Film) {
         let (w, h) = (self.view.width, self.view.height);
-        let mut film = Film::new(w, h);
-        let bg = self.r.scene.render.background.to_f64().map(to_f32);
-        if bg.map(f32::to_bits) != [0; 3] {
-            film.rgb
-                .par_chunks_mut(3 * 4096)
-                .for_each(|c| c.chunks_mut(3).for_each(|p| p.copy_from_slice(&bg)));
+        if (film.width, film.height) != (w, h) {
+            *film = Film::new(w, h);
         }
+        let bg = self.r.scene.render.background.to_f64().map(to_f32);
+        film.rgb
+            .par_chunks_mut(3 * 4096)
+            .for_each(|c| c.chunks_mut(3).for_each(|p| p.copy_from_slice(&bg)));
+        film.alpha.par_chunks_mut(4096).for_each(|a| a.fill(0.0));
         for (i, c) in colors.iter().enumerate() {
             let px = vis.pixel(i);
             film.rgb[3 * px..3 * px + 3].copy_from_slice(c);
             film.alpha[px] = 1.0;
         }
-        film
     }
 
     /// 1 for a back face lit from behind (two-sided), else 0.
@@ -272,11 +274,11 @@ impl Frame<'_> {
         // direction is then as good as another.
         let v = (cam.eye - p)
             .try_normalize()
-            .unwrap_or(cam.eye - cam.look_at);
+            .unwrap_or((cam.eye - cam.look_at).normalize_or_zero());
         let sp = ShadingPoint {
             p: V3::from_dvec(p),
             n: V3::from_dvec(n),
-            v: V3::from_dvec(v.normalize_or_zero()),
+            v: V3::from_dvec(v),
         };
         let env = Environment {
             lights: &r.lights,
