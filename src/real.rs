@@ -13,6 +13,8 @@ pub trait Real:
     fn of(x: f64) -> Self;
     /// Converts to `f64` exactly.
     fn to_f64(self) -> f64;
+    /// `sqrt(x^2 + y^2 + z^2)` without overflow or underflow.
+    fn hypot3(x: Self, y: Self, z: Self) -> Self;
 }
 
 impl Real for f32 {
@@ -22,6 +24,13 @@ impl Real for f32 {
     fn to_f64(self) -> f64 {
         self as f64
     }
+    /// In f64, where the squares of any f32 neither overflow nor underflow
+    /// and the result rounds to within half an f32 ulp: as exact as
+    /// `hypotf`, at a fraction of its cost (the rasterizer's hot path).
+    fn hypot3(x: Self, y: Self, z: Self) -> Self {
+        let (x, y, z) = (x as f64, y as f64, z as f64);
+        (x * x + y * y + z * z).sqrt() as f32
+    }
 }
 
 impl Real for f64 {
@@ -30,6 +39,9 @@ impl Real for f64 {
     }
     fn to_f64(self) -> f64 {
         self
+    }
+    fn hypot3(x: Self, y: Self, z: Self) -> Self {
+        x.hypot(y).hypot(z)
     }
 }
 
@@ -84,7 +96,7 @@ impl<R: Real> V3<R> {
     }
     /// Euclidean length, computed without overflow or underflow (hypot).
     pub fn length(self) -> R {
-        self.x.hypot(self.y).hypot(self.z)
+        R::hypot3(self.x, self.y, self.z)
     }
     /// The unit vector along `self`, or `None` if it has no direction
     /// (zero length, or not finite).

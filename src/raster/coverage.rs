@@ -33,11 +33,11 @@ const TOP: u8 = 8;
 const NEAR: u8 = 16;
 const FAR: u8 = 32;
 
-/// A vertex after the view and projection matrices.
+/// What the coverage pass reads of a vertex after the view and projection
+/// matrices, kept small (its clip-space x, y, w are in a separate array,
+/// read only for clipped triangles and for shading).
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct ClipVertex {
-    /// Clip-space x, y and w (w is the view-space depth).
-    pub xyw: [f64; 3],
     /// Image position in pixels (x right, y down); valid when w > 0.
     pub s: [f64; 2],
     /// `1 / w`, interpolated linearly on screen for the depth test.
@@ -72,8 +72,8 @@ impl Viewport {
         }
     }
 
-    /// The clip-space vertex of world point `p`.
-    fn vertex(&self, p: glam::DVec3) -> ClipVertex {
+    /// The vertex of world point `p`, and its clip-space x, y, w.
+    fn vertex(&self, p: glam::DVec3) -> (ClipVertex, [f64; 3]) {
         let c: DVec4 = self.matrix * p.extend(1.0);
         let (x, y, w) = (c.x, c.y, c.w);
         let mut code = 0;
@@ -86,7 +86,6 @@ impl Viewport {
         code |= if w < self.near { NEAR } else { 0 };
         code |= if w > self.far { FAR } else { 0 };
         let mut v = ClipVertex {
-            xyw: [x, y, w],
             code,
             ..ClipVertex::default()
         };
@@ -94,7 +93,7 @@ impl Viewport {
             v.s = self.screen([x, y, w]);
             v.inv_w = 1.0 / w;
         }
-        v
+        (v, [x, y, w])
     }
 
     /// Clip (x, y, w) with w > 0 to image pixels: the inverse of the ray
@@ -106,13 +105,21 @@ impl Viewport {
         ]
     }
 
-    /// Every vertex of `mesh`, transformed in parallel into `out`.
-    pub fn transform_into(&self, mesh: &IndexedMesh, out: &mut Vec<ClipVertex>) {
-        out.resize(mesh.vertices.len(), ClipVertex::default());
+    /// Every vertex of `mesh`, transformed in parallel into `out` and its
+    /// clip coordinates into `clip`.
+    pub fn transform_into(
+        &self,
+        mesh: &IndexedMesh,
+        out: &mut Vec<ClipVertex>,
+        clip: &mut Vec<[f64; 3]>,
+    ) {
+        out.resize(mesh.positions.len(), ClipVertex::default());
+        clip.resize(mesh.positions.len(), [0.0; 3]);
         out.par_iter_mut()
-            .zip(&mesh.vertices)
+            .zip(clip.par_iter_mut())
+            .zip(&mesh.positions)
             .with_min_len(4096)
-            .for_each(|(o, v)| *o = self.vertex(v.p));
+            .for_each(|((o, c), &p)| (*o, *c) = self.vertex(p));
     }
 }
 
@@ -175,6 +182,8 @@ pub(crate) struct Coverage<'a> {
     pub mesh: &'a IndexedMesh,
     /// Its transformed vertices.
     pub verts: &'a [ClipVertex],
+    /// Their clip-space x, y, w.
+    pub clip: &'a [[f64; 3]],
     /// Low bits of a key that hold the triangle index.
     pub id_bits: u32,
 }
@@ -228,7 +237,7 @@ impl Coverage<'_> {
             self.raster(s, iw, None, id, sink, stats)
         } else {
             stats.clipped += 1;
-            self.clipped(idx, v, id, sink, stats)
+            self.clipped(idx, id, sink, stats)
         };
         if stats.fragments > before {
             stats.drawn += 1;
@@ -242,19 +251,19 @@ impl Coverage<'_> {
     fn clipped(
         &self,
         idx: [u32; 3],
-        v: [&ClipVertex; 3],
         id: u32,
         sink: &impl Sink,
         stats: &mut CoverageStats,
     ) -> Option<bool> {
-        let poly = clip_to_slab(idx, v.map(|v| v.xyw), self.view.near, self.view.far);
+        let xyw = idx.map(|i| self.clip[i as usize]);
+        let poly = clip_to_slab(idx, xyw, self.view.near, self.view.far);
         if poly.len < 3 {
             return None;
         }
         // Front and back are one decision per triangle: the sign of the
         // clip-space determinant, which is the winding on screen of the
         // visible part whatever the signs of w.
-        let front = det3(v.map(|v| v.xyw)) > 0.0;
+        let front = det3(xyw) > 0.0;
         let pts = &poly.pts[..poly.len];
         let s: Vec<[f64; 2]> = pts.iter().map(|&p| self.view.screen(p)).collect();
         let iw: Vec<f64> = pts.iter().map(|p| 1.0 / p[2]).collect();
@@ -503,9 +512,13 @@ fn inside(edges: &[([f64; 2], [f64; 2]); 3], owns: &[bool; 3], p: [f64; 2]) -> O
 /// coordinates, clamped to [0, size - 1]; `None` if there are none.
 #[inline(always)]
 fn pixel_span(a: f64, b: f64, c: f64, size: u32) -> Option<[u32; 2]> {
-    let lo = fast_ceil((a.min(b).min(c) - 0.5).max(0.0));
-    let hi = fast_floor((a.max(b).max(c) - 0.5).min(size as f64 - 1.0));
-    // `as` saturates, and NaN fails the comparison.
+    // Clamped first, so the conversions are exact truncations; rounded
+    // with comparisons, not branches: for tiny triangles they are coin
+    // flips the branch predictor would lose.
+    let lo_f = (a.min(b).min(c) - 0.5).max(0.0).min(size as f64);
+    let hi_f = (a.max(b).max(c) - 0.5).min(size as f64 - 1.0).max(-1.0);
+    let lo = lo_f as i64 + ((lo_f as i64 as f64) < lo_f) as i64;
+    let hi = hi_f as i64 - ((hi_f as i64 as f64) > hi_f) as i64;
     (lo <= hi).then_some([lo as u32, hi as u32])
 }
 

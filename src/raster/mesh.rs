@@ -28,6 +28,8 @@ pub(crate) struct Vertex {
 pub(crate) struct IndexedMesh {
     /// The distinct vertices.
     pub vertices: Vec<Vertex>,
+    /// Their positions again, densely: all the vertex transform reads.
+    pub positions: Vec<DVec3>,
     /// Vertex indices per triangle, in the geometry's corner order.
     pub tris: Vec<[u32; 3]>,
     /// Material per triangle.
@@ -48,6 +50,7 @@ impl IndexedMesh {
             HashMap::with_capacity_and_hasher(n / 2 + 16, Default::default());
         let mut mesh = IndexedMesh {
             vertices: Vec::with_capacity(n / 2 + 16),
+            positions: Vec::new(),
             tris: Vec::with_capacity(n),
             materials: Vec::with_capacity(n),
         };
@@ -82,6 +85,7 @@ impl IndexedMesh {
             mesh.tris.push(corners);
             mesh.materials.push(tri.material);
         }
+        mesh.positions = mesh.vertices.iter().map(|v| v.p).collect();
         mesh
     }
 

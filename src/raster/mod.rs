@@ -113,6 +113,7 @@ pub struct Rasterizer<'a> {
 #[derive(Default)]
 struct Scratch {
     verts: Vec<coverage::ClipVertex>,
+    clip: Vec<[f64; 3]>,
     depth: Vec<AtomicU64>,
     facing: Vec<u8>,
 }
@@ -182,7 +183,7 @@ impl<'a> Rasterizer<'a> {
         let pixels = view.width as usize * view.height as usize;
         let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
         let scratch = &mut *guard;
-        view.transform_into(&self.mesh, &mut scratch.verts);
+        view.transform_into(&self.mesh, &mut scratch.verts, &mut scratch.clip);
         reset(
             &mut scratch.depth,
             pixels,
@@ -191,12 +192,12 @@ impl<'a> Rasterizer<'a> {
         );
         scratch.facing.resize(self.mesh.tris.len(), 0);
         let depth = DepthBuffer(std::mem::take(&mut scratch.depth));
-        let cov = self.coverage(&view, &scratch.verts);
+        let cov = self.coverage(&view, &scratch.verts, &scratch.clip);
         let c = cov.run(&depth, &mut scratch.facing);
         let frame = resolve::Frame {
             r: self,
             view: &view,
-            verts: &scratch.verts,
+            clip: &scratch.clip,
             keys: &depth.0,
             facing: &scratch.facing,
             id_mask: (1u64 << cov.id_bits) - 1,
@@ -220,11 +221,12 @@ impl<'a> Rasterizer<'a> {
     pub fn fragment_counts(&self) -> Vec<u32> {
         let view = Viewport::new(&self.scene.camera);
         let pixels = view.width as usize * view.height as usize;
-        let mut verts = Vec::new();
-        view.transform_into(&self.mesh, &mut verts);
+        let (mut verts, mut clip) = (Vec::new(), Vec::new());
+        view.transform_into(&self.mesh, &mut verts, &mut clip);
         let counter = Counter(par_vec(pixels, || AtomicU32::new(0)));
         let mut facing = vec![0u8; self.mesh.tris.len()];
-        self.coverage(&view, &verts).run(&counter, &mut facing);
+        self.coverage(&view, &verts, &clip)
+            .run(&counter, &mut facing);
         counter.0.into_iter().map(|c| c.into_inner()).collect()
     }
 
@@ -232,11 +234,13 @@ impl<'a> Rasterizer<'a> {
         &'b self,
         view: &'b Viewport,
         verts: &'b [coverage::ClipVertex],
+        clip: &'b [[f64; 3]],
     ) -> Coverage<'b> {
         Coverage {
             view,
             mesh: &self.mesh,
             verts,
+            clip,
             id_bits: coverage::id_bits(self.mesh.tris.len()),
         }
     }

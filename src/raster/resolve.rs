@@ -13,7 +13,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use glam::DVec3;
 use rayon::prelude::*;
 
-use super::coverage::{ClipVertex, Viewport, EMPTY};
+use super::coverage::{Viewport, EMPTY};
 use super::{Mode, Rasterizer};
 use crate::film::Film;
 use crate::lighting::{shade, Environment, ShadingPoint};
@@ -26,8 +26,8 @@ pub(crate) struct Frame<'a> {
     pub r: &'a Rasterizer<'a>,
     /// The frame's camera numbers.
     pub view: &'a Viewport,
-    /// Transformed vertices.
-    pub verts: &'a [ClipVertex],
+    /// Clip-space x, y, w of the vertices.
+    pub clip: &'a [[f64; 3]],
     /// Per pixel, the depth-buffer key, or [`EMPTY`].
     pub keys: &'a [AtomicU64],
     /// Per triangle, 1 if front-facing.
@@ -111,26 +111,32 @@ impl Frame<'_> {
         color: impl Fn(usize, [u32; 2]) -> [f32; 3] + Sync,
     ) -> Vec<[f32; 3]> {
         let w = self.view.width as usize;
-        let groups: Vec<Vec<[f32; 3]>> = vis
-            .runs
-            .par_chunks(RUNS_PER_TASK)
-            .enumerate()
-            .map(|(g, starts)| {
-                let end = vis.runs.get((g + 1) * RUNS_PER_TASK).copied();
-                let end = end.unwrap_or(vis.entries.len());
-                let mut out = Vec::with_capacity(end - starts[0]);
-                let mut t = 0;
-                for i in starts[0]..end {
-                    if i == starts[0] || vis.entries[i] >> 32 != vis.entries[i - 1] >> 32 {
-                        t = vis.triangle(i);
-                    }
-                    let px = vis.pixel(i);
-                    out.push(color(t, [(px % w) as u32, (px / w) as u32]));
+        // Each group of runs writes its own slice of the output.
+        let mut out = vec![[0.0f32; 3]; vis.entries.len()];
+        let triangles = vis.runs.len() - 1;
+        let mut slices = Vec::with_capacity(triangles / RUNS_PER_TASK + 1);
+        let mut rest = out.as_mut_slice();
+        for first in (0..triangles).step_by(RUNS_PER_TASK) {
+            let (start, end) = (
+                vis.runs[first],
+                vis.runs[(first + RUNS_PER_TASK).min(triangles)],
+            );
+            let (head, tail) = rest.split_at_mut(end - start);
+            slices.push((start, head));
+            rest = tail;
+        }
+        slices.into_par_iter().for_each(|(start, dst)| {
+            let mut t = 0;
+            for (k, c) in dst.iter_mut().enumerate() {
+                let i = start + k;
+                if k == 0 || vis.entries[i] >> 32 != vis.entries[i - 1] >> 32 {
+                    t = vis.triangle(i);
                 }
-                out
-            })
-            .collect();
-        groups.concat()
+                let px = vis.pixel(i);
+                *c = color(t, [(px % w) as u32, (px / w) as u32]);
+            }
+        });
+        out
     }
 
     /// The film: the background, then every visible pixel's colour.
@@ -163,7 +169,7 @@ impl Frame<'_> {
     fn barycentrics(&self, [x, y]: [u32; 2], t: usize) -> [f64; 3] {
         let nx = 2.0 * (x as f64 + 0.5) / self.view.width as f64 - 1.0;
         let ny = 1.0 - 2.0 * (y as f64 + 0.5) / self.view.height as f64;
-        let v = self.r.mesh.tris[t].map(|i| self.verts[i as usize].xyw);
+        let v = self.r.mesh.tris[t].map(|i| self.clip[i as usize]);
         let a = v.map(|c| c[0] - nx * c[2]);
         let b = v.map(|c| c[1] - ny * c[2]);
         let l = [
