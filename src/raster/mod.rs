@@ -115,6 +115,9 @@ struct Scratch {
     verts: Vec<coverage::ClipVertex>,
     clip: Vec<[f64; 3]>,
     depth: Vec<AtomicU64>,
+    /// True when every depth slot is [`EMPTY`] (the shading pass leaves it
+    /// so); false while a frame is being drawn.
+    depth_clean: bool,
     facing: Vec<u8>,
 }
 
@@ -184,12 +187,15 @@ impl<'a> Rasterizer<'a> {
         let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
         let scratch = &mut *guard;
         view.transform_into(&self.mesh, &mut scratch.verts, &mut scratch.clip);
-        reset(
-            &mut scratch.depth,
-            pixels,
-            || AtomicU64::new(EMPTY),
-            |a| a.store(EMPTY, Ordering::Relaxed),
-        );
+        if !(scratch.depth_clean && scratch.depth.len() == pixels) {
+            reset(
+                &mut scratch.depth,
+                pixels,
+                || AtomicU64::new(EMPTY),
+                |a| a.store(EMPTY, Ordering::Relaxed),
+            );
+        }
+        scratch.depth_clean = false;
         scratch.facing.resize(self.mesh.tris.len(), 0);
         let depth = DepthBuffer(std::mem::take(&mut scratch.depth));
         let cov = self.coverage(&view, &scratch.verts, &scratch.clip);
@@ -204,6 +210,7 @@ impl<'a> Rasterizer<'a> {
         };
         let (pixels_shaded, evaluations) = frame.shade(mode, film);
         scratch.depth = depth.0;
+        scratch.depth_clean = true;
         RasterStats {
             triangles: self.mesh.tris.len() as u64,
             drawn: c.drawn,

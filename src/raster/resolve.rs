@@ -28,7 +28,8 @@ pub(crate) struct Frame<'a> {
     pub view: &'a Viewport,
     /// Clip-space x, y, w of the vertices.
     pub clip: &'a [[f64; 3]],
-    /// Per pixel, the depth-buffer key, or [`EMPTY`].
+    /// Per pixel, the depth-buffer key, or [`EMPTY`]; all [`EMPTY`] after
+    /// [`Frame::shade`].
     pub keys: &'a [AtomicU64],
     /// Per triangle, 1 if front-facing.
     pub facing: &'a [u8],
@@ -61,7 +62,7 @@ impl Frame<'_> {
     /// Writes the image into `film`; returns the number of covered pixels
     /// and of evaluations.
     pub fn shade(&self, mode: Mode, film: &mut Film) -> (u64, u64) {
-        let vis = self.visible();
+        let vis = self.visible(film);
         let (colors, evals) = match mode {
             Mode::Flat => self.flat(&vis),
             Mode::Gouraud => self.gouraud(&vis),
@@ -75,20 +76,35 @@ impl Frame<'_> {
         (vis.entries.len() as u64, evals)
     }
 
-    /// The covered pixels, grouped by triangle.
-    fn visible(&self) -> Visible {
-        let w = self.view.width as usize;
+    /// The covered pixels, grouped by triangle. On the way, the film gets
+    /// the background and the coverage, and the depth buffer is left empty
+    /// for the next frame: one pass over the image instead of three.
+    fn visible(&self, film: &mut Film) -> Visible {
+        let (w, h) = (self.view.width, self.view.height);
+        if (film.width, film.height) != (w, h) {
+            *film = Film::new(w, h);
+        }
+        let w = w as usize;
+        let rows = 16 * w.max(1);
+        let bg = self.r.scene.render.background.to_f64().map(to_f32);
         let parts: Vec<Vec<u64>> = self
             .keys
-            .par_chunks((16 * w).max(1))
+            .par_chunks(rows)
+            .zip(film.rgb.par_chunks_mut(3 * rows))
+            .zip(film.alpha.par_chunks_mut(rows))
             .enumerate()
-            .map(|(block, keys)| {
-                let first = block * 16 * w;
+            .map(|(block, ((keys, rgb), alpha))| {
+                let first = block * rows;
                 let mut out = Vec::new();
                 for (i, k) in keys.iter().enumerate() {
                     let key = k.load(Ordering::Relaxed);
-                    if key != EMPTY {
+                    if key == EMPTY {
+                        rgb[3 * i..3 * i + 3].copy_from_slice(&bg);
+                        alpha[i] = 0.0;
+                    } else {
+                        k.store(EMPTY, Ordering::Relaxed);
                         out.push(((key & self.id_mask) << 32) | (first + i) as u64);
+                        alpha[i] = 1.0;
                     }
                 }
                 out
@@ -139,21 +155,11 @@ impl Frame<'_> {
         out
     }
 
-    /// The film: the background, then every visible pixel's colour.
+    /// Every visible pixel's colour into the film.
     fn film(&self, vis: &Visible, colors: &[[f32; 3]], film: &mut Film) {
-        let (w, h) = (self.view.width, self.view.height);
-        if (film.width, film.height) != (w, h) {
-            *film = Film::new(w, h);
-        }
-        let bg = self.r.scene.render.background.to_f64().map(to_f32);
-        film.rgb
-            .par_chunks_mut(3 * 4096)
-            .for_each(|c| c.chunks_mut(3).for_each(|p| p.copy_from_slice(&bg)));
-        film.alpha.par_chunks_mut(4096).for_each(|a| a.fill(0.0));
         for (i, c) in colors.iter().enumerate() {
             let px = vis.pixel(i);
             film.rgb[3 * px..3 * px + 3].copy_from_slice(c);
-            film.alpha[px] = 1.0;
         }
     }
 
