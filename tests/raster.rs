@@ -894,3 +894,34 @@ fn the_raster_command_writes_images_and_one_json_object() {
         assert!(String::from_utf8_lossy(&out.stderr).contains("error"));
     }
 }
+
+#[test]
+fn a_vertex_beyond_f64_after_projection_draws_nothing_wrong() {
+    // Finite in the file, infinite once scaled: the triangles touching it
+    // are dropped, the others still drawn.
+    let obj =
+        "v -0.1 -0.1 0\nv 0.1 -0.1 0\nv 0 0.1 0\nv 1e308 1e308 0\nf 1 2 3\nf 2 4 3\n".to_string();
+    let src = r#"
+[camera]
+eye = [0.0, 0.0, 4.0]
+look_at = [0.0, 0.0, 0.0]
+up = [0.0, 1.0, 0.0]
+fov_y = 40.0
+width = 32
+height = 32
+near = 0.1
+far = 100.0
+
+[[object]]
+mesh = "t.obj"
+scale = 10.0
+"#;
+    let (s, _dir) = scene_with_meshes(src, &[("t.obj", obj.clone())]);
+    let film = raster(&s, Mode::Phong);
+    let good_only = obj.replace("f 2 4 3\n", "");
+    let (s2, _dir2) = scene_with_meshes(src, &[("t.obj", good_only)]);
+    let want = raster(&s2, Mode::Phong);
+    let covered = film.alpha.iter().filter(|&&a| a == 1.0).count();
+    assert!(covered > 20, "{covered}");
+    assert_eq!(film, want);
+}

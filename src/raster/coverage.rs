@@ -83,8 +83,10 @@ impl Viewport {
         code |= if y > w { TOP } else { 0 };
         // Clipping on the view depth w itself (the planes z = -w and z = w
         // of clip space) keeps the test exactly the ray caster's t range.
-        code |= if w < self.near { NEAR } else { 0 };
-        code |= if w > self.far { FAR } else { 0 };
+        // A NaN w (a vertex beyond f64) counts as outside both, so its
+        // triangles go through the clipper, which drops what is not finite.
+        code |= if !(w >= self.near) { NEAR } else { 0 };
+        code |= if !(w <= self.far) { FAR } else { 0 };
         let mut v = ClipVertex {
             code,
             ..ClipVertex::default()
@@ -298,7 +300,9 @@ impl Coverage<'_> {
         let [x0, x1] = pixel_span(s[0][0], s[1][0], s[2][0], w)?;
         let [y0, y1] = pixel_span(s[0][1], s[1][1], s[2][1], h)?;
         let orient = orient2d(s[0], s[1], s[2]);
-        if orient == 0.0 {
+        // Degenerate, or beyond f64 (a vertex whose projection overflowed):
+        // nothing to draw, and nothing a NaN could wrongly cover.
+        if orient == 0.0 || !orient.is_finite() {
             return None;
         }
         // Image y points down, so a triangle counter-clockwise in NDC has a
