@@ -85,8 +85,8 @@ impl Viewport {
         // of clip space) keeps the test exactly the ray caster's t range.
         // A NaN w (a vertex beyond f64) counts as outside both, so its
         // triangles go through the clipper, which drops what is not finite.
-        code |= if !(w >= self.near) { NEAR } else { 0 };
-        code |= if !(w <= self.far) { FAR } else { 0 };
+        code |= if w < self.near || w.is_nan() { NEAR } else { 0 };
+        code |= if w > self.far || w.is_nan() { FAR } else { 0 };
         let mut v = ClipVertex {
             code,
             ..ClipVertex::default()
