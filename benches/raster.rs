@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use glam::DVec3;
+use phongref::film::Film;
 use phongref::geometry::Geometry;
 use phongref::raster::{Mode, Rasterizer};
 use phongref::scene::Scene;
@@ -101,8 +102,10 @@ fn bench_scene(c: &mut Criterion, name: &str, scene: &Scene) {
     let r = Rasterizer::new(scene, &geometry);
     let mut group = c.benchmark_group(name);
     group.sample_size(10);
+    // The film persists across frames, as a GL framebuffer does.
+    let mut film = Film::new(0, 0);
     for mode in [Mode::Gouraud, Mode::Phong] {
-        group.bench_function(mode.name(), |b| b.iter(|| r.draw(mode)));
+        group.bench_function(mode.name(), |b| b.iter(|| r.draw_into(mode, &mut film)));
     }
     group.finish();
 }
