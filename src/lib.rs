@@ -4,7 +4,8 @@
 //!
 //! Data flows one way: a [`scene::Scene`] is loaded and validated, turned
 //! into world [`geometry::Geometry`] and an [`accel::Accel`], and rendered by
-//! the [`raycast::RayCaster`] into a [`film::Film`]. Every renderer evaluates
+//! the [`raycast::RayCaster`] (or drawn by the [`raster::Rasterizer`] in a
+//! shading mode) into a [`film::Film`]. Every renderer evaluates
 //! the one equation in [`lighting`].
 
 #![warn(missing_docs)]

@@ -16,8 +16,8 @@
 //! A frame is three passes. Vertices are transformed; triangles are
 //! rejected, clipped against the near and far planes in clip space and
 //! rasterized at pixel centres with exact edge functions and the top-left
-//! rule into a depth buffer of (depth, triangle) keys ([`coverage`]). Then
-//! each covered pixel is shaded from the triangle it kept ([`resolve`]).
+//! rule into a depth buffer of (depth, triangle) keys (`coverage.rs`). Then
+//! each covered pixel is shaded from the triangle it kept (`resolve.rs`).
 //! Every pass is parallel on rayon and every pixel is a pure function of the
 //! scene, so the image has the same bits on any number of threads.
 
