@@ -37,13 +37,13 @@ pub(crate) struct Frame<'a> {
     pub id_mask: u64,
 }
 
+/// Triangle runs per parallel work item in the shading pass.
+const RUNS_PER_TASK: usize = 512;
+
 /// The covered pixels as `triangle << 32 | pixel`, sorted by triangle (then
 /// pixel), and where each triangle's run starts (with the end appended).
 /// Shading in this order walks the mesh almost sequentially instead of
 /// jumping through it pixel by pixel.
-/// Triangle runs per parallel work item in the shading pass.
-const RUNS_PER_TASK: usize = 512;
-
 struct Visible {
     entries: Vec<u64>,
     runs: Vec<usize>,
