@@ -337,10 +337,9 @@ impl Coverage<'_> {
 const SMALL: u32 = 16;
 
 /// A screen triangle whose inside is where [`orient2d`] is positive on all
-/// three edges, with its top-left ownership and 1/w at the vertices.
+/// three edges, with 1/w at the vertices.
 struct ScreenTriangle {
     edges: [([f64; 2], [f64; 2]); 3],
-    owns: [bool; 3],
     iw: [f64; 3],
     s: [[f64; 2]; 3],
 }
@@ -348,22 +347,17 @@ struct ScreenTriangle {
 impl ScreenTriangle {
     fn new(s: [[f64; 2]; 3], iw: [f64; 3]) -> Self {
         let edges = [(s[1], s[2]), (s[2], s[0]), (s[0], s[1])];
-        ScreenTriangle {
-            edges,
-            owns: edges.map(|(a, b)| top_left(a, b)),
-            iw,
-            s,
-        }
+        ScreenTriangle { edges, iw, s }
     }
 
     /// Every covered centre of the box, each tested exactly; the depth is
     /// the barycentric blend of the vertices' 1/w.
     fn each_pixel(&self, xs: [u32; 2], ys: [u32; 2], put: &mut impl FnMut(u32, u32, f64)) {
         let iw = self.iw;
-        for y in ys[0]..=ys[1] {
-            for x in xs[0]..=xs[1] {
+        for y in ys[0]..ys[1] + 1 {
+            for x in xs[0]..xs[1] + 1 {
                 let p = [x as f64 + 0.5, y as f64 + 0.5];
-                if let Some(e) = inside(&self.edges, &self.owns, p) {
+                if let Some(e) = inside(&self.edges, p) {
                     let inv_w = (e[0] * iw[0] + e[1] * iw[1] + e[2] * iw[2]) / (e[0] + e[1] + e[2]);
                     put(x, y, inv_w);
                 }
@@ -383,7 +377,7 @@ impl ScreenTriangle {
         // of ulps, and costs only an exact test for centres that close.
         let margin = 1e-9 * scale;
         let depth = DepthPlane::new(s, self.iw);
-        for y in ys[0]..=ys[1] {
+        for y in ys[0]..ys[1] + 1 {
             let py = y as f64 + 0.5;
             let Some(span) = self.row_span(py, margin) else {
                 continue;
@@ -393,10 +387,10 @@ impl ScreenTriangle {
             if hi < lo as f64 {
                 continue;
             }
-            for x in lo..=hi as u32 {
+            for x in lo..hi as u32 + 1 {
                 let px = x as f64 + 0.5;
                 let sure = px > span.sure[0] && px < span.sure[1];
-                if sure || inside(&self.edges, &self.owns, [px, py]).is_some() {
+                if sure || inside(&self.edges, [px, py]).is_some() {
                     put(x, y, depth.at(px, py));
                 }
             }
@@ -412,12 +406,12 @@ impl ScreenTriangle {
             sure: [f64::NEG_INFINITY, f64::INFINITY],
             maybe: [f64::NEG_INFINITY, f64::INFINITY],
         };
-        for (k, &(a, b)) in self.edges.iter().enumerate() {
+        for &(a, b) in &self.edges {
             let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
             if dy == 0.0 {
                 // E = dx (py - ay) on the whole row; its sign is exact.
                 let e = dx * (py - a[1]);
-                if !(e > 0.0 || (e == 0.0 && self.owns[k])) {
+                if !(e > 0.0 || (e == 0.0 && top_left(a, b))) {
                     return None;
                 }
                 continue;
@@ -501,11 +495,12 @@ fn fast_floor(x: f64) -> f64 {
 
 /// The edge functions at `p` if `p` is covered, else `None`.
 #[inline(always)]
-fn inside(edges: &[([f64; 2], [f64; 2]); 3], owns: &[bool; 3], p: [f64; 2]) -> Option<[f64; 3]> {
+fn inside(edges: &[([f64; 2], [f64; 2]); 3], p: [f64; 2]) -> Option<[f64; 3]> {
     let mut e = [0.0; 3];
     for k in 0..3 {
         e[k] = orient2d(edges[k].0, edges[k].1, p);
-        if !(e[k] > 0.0 || (e[k] == 0.0 && owns[k])) {
+        // Ownership matters only exactly on the edge: decided there.
+        if !(e[k] > 0.0 || (e[k] == 0.0 && top_left(edges[k].0, edges[k].1))) {
             return None;
         }
     }
