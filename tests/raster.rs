@@ -825,3 +825,103 @@ fn frames_have_the_same_bits_on_one_and_two_threads() {
         assert_eq!(a.alpha, b.alpha);
     }
 }
+
+#[test]
+fn reused_buffers_give_the_same_frame() {
+    let s = scene(&objects_scene("model = \"blinn\""));
+    let g = Geometry::build(&s, true);
+    let r = Rasterizer::new(&s, &g);
+    let (first, stats) = r.draw(Mode::Gouraud);
+    // A film of another size and stale contents is resized and rewritten.
+    let mut film = Film::new(3, 2);
+    film.rgb.fill(7.0);
+    for mode in [Mode::Phong, Mode::Gouraud] {
+        let again = r.draw_into(mode, &mut film);
+        if mode == Mode::Gouraud {
+            assert_eq!(again, stats);
+        }
+    }
+    assert_eq!(film, first);
+}
+
+#[test]
+fn the_raster_command_writes_images_and_one_json_object() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let scene_path = dir.path().join("s.toml");
+    std::fs::write(&scene_path, objects_scene("model = \"blinn\"")).expect("write scene");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_phongref"))
+        .current_dir(dir.path())
+        .args([
+            "raster", "s.toml", "--mode", "phong", "--repeat", "3", "--json",
+        ])
+        .output()
+        .expect("run phongref");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    let obj = v.as_object().expect("an object");
+    let mut keys: Vec<&str> = obj.keys().map(|k| k.as_str()).collect();
+    keys.sort();
+    let want = [
+        "frame_ms",
+        "load_s",
+        "mode",
+        "pixels_shaded",
+        "threads",
+        "triangles",
+    ];
+    assert_eq!(keys, want);
+    assert_eq!(obj["mode"], "phong");
+    let film = Film::read_exr(&dir.path().join("out/s-phong.exr")).expect("the EXR");
+    let covered = film.alpha.iter().filter(|&&a| a == 1.0).count() as u64;
+    assert_eq!(obj["pixels_shaded"].as_u64(), Some(covered));
+    assert!(dir.path().join("out/s-phong.png").is_file());
+    // Bad input is an error with exit code 2, never a panic.
+    for args in [
+        vec!["raster", "s.toml", "--mode", "phong", "--repeat", "0"],
+        vec!["raster", "s.toml", "--mode", "phong", "--threads", "0"],
+        vec!["raster", "missing.toml", "--mode", "flat"],
+    ] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_phongref"))
+            .current_dir(dir.path())
+            .args(&args)
+            .output()
+            .expect("run phongref");
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains("error"));
+    }
+}
+
+#[test]
+fn a_vertex_beyond_f64_after_transform_is_refused_before_drawing() {
+    // Finite in the file, infinite once scaled: the scene loader refuses it
+    // (geometry must lie within +-1e15), so no renderer ever sees it.
+    let obj = "v -0.1 -0.1 0\nv 0.1 -0.1 0\nv 0 0.1 0\nv 1e308 1e308 0\nf 1 2 3\nf 2 4 3\n";
+    let src = r#"
+[camera]
+eye = [0.0, 0.0, 4.0]
+look_at = [0.0, 0.0, 0.0]
+up = [0.0, 1.0, 0.0]
+fov_y = 40.0
+width = 32
+height = 32
+near = 0.1
+far = 100.0
+
+[[object]]
+mesh = "t.obj"
+scale = 10.0
+"#;
+    let dir = tempfile::tempdir().expect("temp dir");
+    std::fs::write(dir.path().join("t.obj"), obj).expect("write mesh");
+    let e = Scene::from_source(&dir.path().join("x.toml"), src)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("x.toml:12: `object[0]`: the object reaches inf from the origin"),
+        "{e}"
+    );
+}

@@ -33,11 +33,11 @@ const TOP: u8 = 8;
 const NEAR: u8 = 16;
 const FAR: u8 = 32;
 
-/// A vertex after the view and projection matrices.
+/// What the coverage pass reads of a vertex after the view and projection
+/// matrices, kept small (its clip-space x, y, w are in a separate array,
+/// read only for clipped triangles and for shading).
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct ClipVertex {
-    /// Clip-space x, y and w (w is the view-space depth).
-    pub xyw: [f64; 3],
     /// Image position in pixels (x right, y down); valid when w > 0.
     pub s: [f64; 2],
     /// `1 / w`, interpolated linearly on screen for the depth test.
@@ -72,8 +72,8 @@ impl Viewport {
         }
     }
 
-    /// The clip-space vertex of world point `p`.
-    fn vertex(&self, p: glam::DVec3) -> ClipVertex {
+    /// The vertex of world point `p`, and its clip-space x, y, w.
+    fn vertex(&self, p: glam::DVec3) -> (ClipVertex, [f64; 3]) {
         let c: DVec4 = self.matrix * p.extend(1.0);
         let (x, y, w) = (c.x, c.y, c.w);
         let mut code = 0;
@@ -83,10 +83,11 @@ impl Viewport {
         code |= if y > w { TOP } else { 0 };
         // Clipping on the view depth w itself (the planes z = -w and z = w
         // of clip space) keeps the test exactly the ray caster's t range.
-        code |= if w < self.near { NEAR } else { 0 };
-        code |= if w > self.far { FAR } else { 0 };
+        // A NaN w (a vertex beyond f64) counts as outside both, so its
+        // triangles go through the clipper, which drops what is not finite.
+        code |= if w < self.near || w.is_nan() { NEAR } else { 0 };
+        code |= if w > self.far || w.is_nan() { FAR } else { 0 };
         let mut v = ClipVertex {
-            xyw: [x, y, w],
             code,
             ..ClipVertex::default()
         };
@@ -94,7 +95,7 @@ impl Viewport {
             v.s = self.screen([x, y, w]);
             v.inv_w = 1.0 / w;
         }
-        v
+        (v, [x, y, w])
     }
 
     /// Clip (x, y, w) with w > 0 to image pixels: the inverse of the ray
@@ -106,13 +107,21 @@ impl Viewport {
         ]
     }
 
-    /// Every vertex of `mesh`, transformed in parallel.
-    pub fn transform(&self, mesh: &IndexedMesh) -> Vec<ClipVertex> {
-        mesh.vertices
-            .par_iter()
+    /// Every vertex of `mesh`, transformed in parallel into `out` and its
+    /// clip coordinates into `clip`.
+    pub fn transform_into(
+        &self,
+        mesh: &IndexedMesh,
+        out: &mut Vec<ClipVertex>,
+        clip: &mut Vec<[f64; 3]>,
+    ) {
+        out.resize(mesh.positions.len(), ClipVertex::default());
+        clip.resize(mesh.positions.len(), [0.0; 3]);
+        out.par_iter_mut()
+            .zip(clip.par_iter_mut())
+            .zip(&mesh.positions)
             .with_min_len(4096)
-            .map(|v| self.vertex(v.p))
-            .collect()
+            .for_each(|((o, c), &p)| (*o, *c) = self.vertex(p));
     }
 }
 
@@ -175,6 +184,8 @@ pub(crate) struct Coverage<'a> {
     pub mesh: &'a IndexedMesh,
     /// Its transformed vertices.
     pub verts: &'a [ClipVertex],
+    /// Their clip-space x, y, w.
+    pub clip: &'a [[f64; 3]],
     /// Low bits of a key that hold the triangle index.
     pub id_bits: u32,
 }
@@ -228,7 +239,7 @@ impl Coverage<'_> {
             self.raster(s, iw, None, id, sink, stats)
         } else {
             stats.clipped += 1;
-            self.clipped(idx, v, id, sink, stats)
+            self.clipped(idx, id, sink, stats)
         };
         if stats.fragments > before {
             stats.drawn += 1;
@@ -242,19 +253,19 @@ impl Coverage<'_> {
     fn clipped(
         &self,
         idx: [u32; 3],
-        v: [&ClipVertex; 3],
         id: u32,
         sink: &impl Sink,
         stats: &mut CoverageStats,
     ) -> Option<bool> {
-        let poly = clip_to_slab(idx, v.map(|v| v.xyw), self.view.near, self.view.far);
+        let xyw = idx.map(|i| self.clip[i as usize]);
+        let poly = clip_to_slab(idx, xyw, self.view.near, self.view.far);
         if poly.len < 3 {
             return None;
         }
         // Front and back are one decision per triangle: the sign of the
         // clip-space determinant, which is the winding on screen of the
         // visible part whatever the signs of w.
-        let front = det3(v.map(|v| v.xyw)) > 0.0;
+        let front = det3(xyw) > 0.0;
         let pts = &poly.pts[..poly.len];
         let s: Vec<[f64; 2]> = pts.iter().map(|&p| self.view.screen(p)).collect();
         let iw: Vec<f64> = pts.iter().map(|p| 1.0 / p[2]).collect();
@@ -289,7 +300,9 @@ impl Coverage<'_> {
         let [x0, x1] = pixel_span(s[0][0], s[1][0], s[2][0], w)?;
         let [y0, y1] = pixel_span(s[0][1], s[1][1], s[2][1], h)?;
         let orient = orient2d(s[0], s[1], s[2]);
-        if orient == 0.0 {
+        // Degenerate, or beyond f64 (a vertex whose projection overflowed):
+        // nothing to draw, and nothing a NaN could wrongly cover.
+        if orient == 0.0 || !orient.is_finite() {
             return None;
         }
         // Image y points down, so a triangle counter-clockwise in NDC has a
@@ -302,32 +315,192 @@ impl Coverage<'_> {
             s.swap(1, 2);
             iw.swap(1, 2);
         }
-        let edges = [(s[1], s[2]), (s[2], s[0]), (s[0], s[1])];
-        let owns = edges.map(|(a, b)| top_left(a, b));
-        for y in y0..=y1 {
-            let py = y as f64 + 0.5;
-            let row = y as usize * w as usize;
-            for x in x0..=x1 {
-                let p = [x as f64 + 0.5, py];
-                let Some(e) = inside(&edges, &owns, p) else {
-                    continue;
-                };
-                let inv_w = (e[0] * iw[0] + e[1] * iw[1] + e[2] * iw[2]) / (e[0] + e[1] + e[2]);
-                sink.put(row + x as usize, depth_key(inv_w, id, self.id_bits));
-                stats.fragments += 1;
-            }
+        let tri = ScreenTriangle::new(s, iw);
+        let mut put = |x: u32, y: u32, inv_w: f64| {
+            sink.put(
+                y as usize * w as usize + x as usize,
+                depth_key(inv_w, id, self.id_bits),
+            );
+            stats.fragments += 1;
+        };
+        if (x1 - x0 + 1) * (y1 - y0 + 1) <= SMALL {
+            tri.each_pixel([x0, x1], [y0, y1], &mut put);
+        } else {
+            tri.each_span([x0, x1], [y0, y1], &mut put);
         }
         Some(front)
     }
 }
 
+/// Bounding boxes of at most this many pixel centres are tested pixel by
+/// pixel; larger triangles are walked in spans.
+const SMALL: u32 = 16;
+
+/// A screen triangle whose inside is where [`orient2d`] is positive on all
+/// three edges, with 1/w at the vertices.
+struct ScreenTriangle {
+    edges: [([f64; 2], [f64; 2]); 3],
+    iw: [f64; 3],
+    s: [[f64; 2]; 3],
+}
+
+impl ScreenTriangle {
+    fn new(s: [[f64; 2]; 3], iw: [f64; 3]) -> Self {
+        let edges = [(s[1], s[2]), (s[2], s[0]), (s[0], s[1])];
+        ScreenTriangle { edges, iw, s }
+    }
+
+    /// Every covered centre of the box, each tested exactly; the depth is
+    /// the barycentric blend of the vertices' 1/w.
+    fn each_pixel(&self, xs: [u32; 2], ys: [u32; 2], put: &mut impl FnMut(u32, u32, f64)) {
+        let iw = self.iw;
+        for y in ys[0]..ys[1] + 1 {
+            for x in xs[0]..xs[1] + 1 {
+                let p = [x as f64 + 0.5, y as f64 + 0.5];
+                if let Some(e) = inside(&self.edges, p) {
+                    let inv_w = (e[0] * iw[0] + e[1] * iw[1] + e[2] * iw[2]) / (e[0] + e[1] + e[2]);
+                    put(x, y, inv_w);
+                }
+            }
+        }
+    }
+
+    /// Row by row: where each edge crosses the row is computed once; centres
+    /// farther than a safe margin inside all edges are covered without a
+    /// test, those near a crossing get the exact per-pixel test, so the
+    /// result is the same as [`Self::each_pixel`]'s. The depth is the plane
+    /// of 1/w over the screen, clamped to the vertices' range.
+    fn each_span(&self, xs: [u32; 2], ys: [u32; 2], put: &mut impl FnMut(u32, u32, f64)) {
+        let s = self.s;
+        let scale = s.iter().flatten().fold(1.0f64, |m, c| m.max(c.abs()));
+        // Crossings are computed to a few ulps of `scale`; 1e-9 is millions
+        // of ulps, and costs only an exact test for centres that close.
+        let margin = 1e-9 * scale;
+        let depth = DepthPlane::new(s, self.iw);
+        for y in ys[0]..ys[1] + 1 {
+            let py = y as f64 + 0.5;
+            let Some(span) = self.row_span(py, margin) else {
+                continue;
+            };
+            let lo = fast_ceil((span.maybe[0] - 0.5).max(xs[0] as f64)) as u32;
+            let hi = fast_floor((span.maybe[1] - 0.5).min(xs[1] as f64));
+            if hi < lo as f64 {
+                continue;
+            }
+            for x in lo..hi as u32 + 1 {
+                let px = x as f64 + 0.5;
+                let sure = px > span.sure[0] && px < span.sure[1];
+                if sure || inside(&self.edges, [px, py]).is_some() {
+                    put(x, y, depth.at(px, py));
+                }
+            }
+        }
+    }
+
+    /// The interval of x on row `py` inside all edges, widened (`maybe`) and
+    /// narrowed (`sure`) by `margin`; `None` if a horizontal edge excludes
+    /// the whole row.
+    #[inline]
+    fn row_span(&self, py: f64, margin: f64) -> Option<RowSpan> {
+        let mut span = RowSpan {
+            sure: [f64::NEG_INFINITY, f64::INFINITY],
+            maybe: [f64::NEG_INFINITY, f64::INFINITY],
+        };
+        for &(a, b) in &self.edges {
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            if dy == 0.0 {
+                // E = dx (py - ay) on the whole row; its sign is exact.
+                let e = dx * (py - a[1]);
+                if !(e > 0.0 || (e == 0.0 && top_left(a, b))) {
+                    return None;
+                }
+                continue;
+            }
+            // E = dx (py - ay) - dy (px - ax) is zero at px = xc.
+            let xc = a[0] + (py - a[1]) * (dx / dy);
+            if dy > 0.0 {
+                span.sure[1] = span.sure[1].min(xc - margin);
+                span.maybe[1] = span.maybe[1].min(xc + margin);
+            } else {
+                span.sure[0] = span.sure[0].max(xc + margin);
+                span.maybe[0] = span.maybe[0].max(xc - margin);
+            }
+        }
+        Some(span)
+    }
+}
+
+/// Where a row is certainly and possibly inside a triangle.
+struct RowSpan {
+    sure: [f64; 2],
+    maybe: [f64; 2],
+}
+
+/// 1/w as an affine function of the image position.
+struct DepthPlane {
+    origin: [f64; 2],
+    base: f64,
+    grad: [f64; 2],
+    range: [f64; 2],
+}
+
+impl DepthPlane {
+    fn new(s: [[f64; 2]; 3], iw: [f64; 3]) -> Self {
+        let e1 = [s[1][0] - s[0][0], s[1][1] - s[0][1]];
+        let e2 = [s[2][0] - s[0][0], s[2][1] - s[0][1]];
+        let (d1, d2) = (iw[1] - iw[0], iw[2] - iw[0]);
+        let det = e1[0] * e2[1] - e1[1] * e2[0];
+        DepthPlane {
+            origin: s[0],
+            base: iw[0],
+            grad: [
+                (d1 * e2[1] - d2 * e1[1]) / det,
+                (e1[0] * d2 - e2[0] * d1) / det,
+            ],
+            range: [iw[0].min(iw[1]).min(iw[2]), iw[0].max(iw[1]).max(iw[2])],
+        }
+    }
+
+    #[inline(always)]
+    fn at(&self, px: f64, py: f64) -> f64 {
+        let v =
+            self.base + (px - self.origin[0]) * self.grad[0] + (py - self.origin[1]) * self.grad[1];
+        // A sliver's gradient is ill-conditioned; the true value is a blend.
+        v.max(self.range[0]).min(self.range[1])
+    }
+}
+
+/// `ceil` for |x| < 2^52 without a libm call (baseline x86-64 has no
+/// rounding instruction); NaN gives 0.
+#[inline(always)]
+fn fast_ceil(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    if t < x {
+        t + 1.0
+    } else {
+        t
+    }
+}
+
+/// `floor` for |x| < 2^52, as [`fast_ceil`].
+#[inline(always)]
+fn fast_floor(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    if t > x {
+        t - 1.0
+    } else {
+        t
+    }
+}
+
 /// The edge functions at `p` if `p` is covered, else `None`.
 #[inline(always)]
-fn inside(edges: &[([f64; 2], [f64; 2]); 3], owns: &[bool; 3], p: [f64; 2]) -> Option<[f64; 3]> {
+fn inside(edges: &[([f64; 2], [f64; 2]); 3], p: [f64; 2]) -> Option<[f64; 3]> {
     let mut e = [0.0; 3];
     for k in 0..3 {
         e[k] = orient2d(edges[k].0, edges[k].1, p);
-        if !(e[k] > 0.0 || (e[k] == 0.0 && owns[k])) {
+        // Ownership matters only exactly on the edge: decided there.
+        if !(e[k] > 0.0 || (e[k] == 0.0 && top_left(edges[k].0, edges[k].1))) {
             return None;
         }
     }
@@ -338,9 +511,13 @@ fn inside(edges: &[([f64; 2], [f64; 2]); 3], owns: &[bool; 3], p: [f64; 2]) -> O
 /// coordinates, clamped to [0, size - 1]; `None` if there are none.
 #[inline(always)]
 fn pixel_span(a: f64, b: f64, c: f64, size: u32) -> Option<[u32; 2]> {
-    let lo = (a.min(b).min(c) - 0.5).ceil().max(0.0);
-    let hi = (a.max(b).max(c) - 0.5).floor().min(size as f64 - 1.0);
-    // `as` saturates, and NaN fails the comparison.
+    // Clamped first, so the conversions are exact truncations; rounded
+    // with comparisons, not branches: for tiny triangles they are coin
+    // flips the branch predictor would lose.
+    let lo_f = (a.min(b).min(c) - 0.5).max(0.0).min(size as f64);
+    let hi_f = (a.max(b).max(c) - 0.5).min(size as f64 - 1.0).max(-1.0);
+    let lo = lo_f as i64 + ((lo_f as i64 as f64) < lo_f) as i64;
+    let hi = hi_f as i64 - ((hi_f as i64 as f64) > hi_f) as i64;
     (lo <= hi).then_some([lo as u32, hi as u32])
 }
 

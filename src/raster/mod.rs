@@ -16,8 +16,8 @@
 //! A frame is three passes. Vertices are transformed; triangles are
 //! rejected, clipped against the near and far planes in clip space and
 //! rasterized at pixel centres with exact edge functions and the top-left
-//! rule into a depth buffer of (depth, triangle) keys ([`coverage`]). Then
-//! each covered pixel is shaded from the triangle it kept ([`resolve`]).
+//! rule into a depth buffer of (depth, triangle) keys (`coverage.rs`). Then
+//! each covered pixel is shaded from the triangle it kept (`resolve.rs`).
 //! Every pass is parallel on rayon and every pixel is a pure function of the
 //! scene, so the image has the same bits on any number of threads.
 
@@ -25,7 +25,8 @@ mod coverage;
 mod mesh;
 mod resolve;
 
-use std::sync::atomic::{AtomicU32, AtomicU64};
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+use std::sync::Mutex;
 
 use rayon::prelude::*;
 
@@ -103,6 +104,21 @@ pub struct Rasterizer<'a> {
     ambient: V3<f32>,
     /// Per light, its fixed area-light sample positions (empty otherwise).
     light_uv: Vec<Vec<[f32; 2]>>,
+    /// Buffers kept from frame to frame, as a GL context keeps its
+    /// framebuffer: fresh allocations of this size cost page faults.
+    scratch: Mutex<Scratch>,
+}
+
+/// Per-frame buffers, reused.
+#[derive(Default)]
+struct Scratch {
+    verts: Vec<coverage::ClipVertex>,
+    clip: Vec<[f64; 3]>,
+    depth: Vec<AtomicU64>,
+    /// True when every depth slot is [`EMPTY`] (the shading pass leaves it
+    /// so); false while a frame is being drawn.
+    depth_clean: bool,
+    facing: Vec<u8>,
 }
 
 /// Position of sample `s` of `n` of area light `light` in the rasterizer:
@@ -142,6 +158,7 @@ impl<'a> Rasterizer<'a> {
             materials: scene.materials.iter().map(|m| m.cast()).collect(),
             ambient: scene.render.ambient.cast(),
             light_uv,
+            scratch: Mutex::new(Scratch::default()),
         }
     }
 
@@ -157,32 +174,51 @@ impl<'a> Rasterizer<'a> {
 
     /// Draws one frame in `mode` on the current rayon pool.
     pub fn draw(&self, mode: Mode) -> (Film, RasterStats) {
+        let mut film = Film::new(0, 0);
+        let stats = self.draw_into(mode, &mut film);
+        (film, stats)
+    }
+
+    /// Draws one frame in `mode` into `film` (resized to the camera's image
+    /// if needed, every pixel rewritten), reusing its memory.
+    pub fn draw_into(&self, mode: Mode, film: &mut Film) -> RasterStats {
         let view = Viewport::new(&self.scene.camera);
         let pixels = view.width as usize * view.height as usize;
-        let verts = view.transform(&self.mesh);
-        let depth = DepthBuffer(par_vec(pixels, || AtomicU64::new(EMPTY)));
-        let mut facing = vec![0u8; self.mesh.tris.len()];
-        let cov = self.coverage(&view, &verts);
-        let c = cov.run(&depth, &mut facing);
-        let keys: Vec<u64> = depth.0.into_par_iter().map(|k| k.into_inner()).collect();
+        let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
+        let scratch = &mut *guard;
+        view.transform_into(&self.mesh, &mut scratch.verts, &mut scratch.clip);
+        if !(scratch.depth_clean && scratch.depth.len() == pixels) {
+            reset(
+                &mut scratch.depth,
+                pixels,
+                || AtomicU64::new(EMPTY),
+                |a| a.store(EMPTY, Ordering::Relaxed),
+            );
+        }
+        scratch.depth_clean = false;
+        scratch.facing.resize(self.mesh.tris.len(), 0);
+        let depth = DepthBuffer(std::mem::take(&mut scratch.depth));
+        let cov = self.coverage(&view, &scratch.verts, &scratch.clip);
+        let c = cov.run(&depth, &mut scratch.facing);
         let frame = resolve::Frame {
             r: self,
             view: &view,
-            verts: &verts,
-            keys: &keys,
-            facing: &facing,
+            clip: &scratch.clip,
+            keys: &depth.0,
+            facing: &scratch.facing,
             id_mask: (1u64 << cov.id_bits) - 1,
         };
-        let (film, pixels_shaded, evaluations) = frame.shade(mode);
-        let stats = RasterStats {
+        let (pixels_shaded, evaluations) = frame.shade(mode, film);
+        scratch.depth = depth.0;
+        scratch.depth_clean = true;
+        RasterStats {
             triangles: self.mesh.tris.len() as u64,
             drawn: c.drawn,
             clipped: c.clipped,
             fragments: c.fragments,
             pixels_shaded,
             evaluations,
-        };
-        (film, stats)
+        }
     }
 
     /// How many triangles cover each pixel centre, without the depth test,
@@ -192,10 +228,12 @@ impl<'a> Rasterizer<'a> {
     pub fn fragment_counts(&self) -> Vec<u32> {
         let view = Viewport::new(&self.scene.camera);
         let pixels = view.width as usize * view.height as usize;
-        let verts = view.transform(&self.mesh);
+        let (mut verts, mut clip) = (Vec::new(), Vec::new());
+        view.transform_into(&self.mesh, &mut verts, &mut clip);
         let counter = Counter(par_vec(pixels, || AtomicU32::new(0)));
         let mut facing = vec![0u8; self.mesh.tris.len()];
-        self.coverage(&view, &verts).run(&counter, &mut facing);
+        self.coverage(&view, &verts, &clip)
+            .run(&counter, &mut facing);
         counter.0.into_iter().map(|c| c.into_inner()).collect()
     }
 
@@ -203,13 +241,30 @@ impl<'a> Rasterizer<'a> {
         &'b self,
         view: &'b Viewport,
         verts: &'b [coverage::ClipVertex],
+        clip: &'b [[f64; 3]],
     ) -> Coverage<'b> {
         Coverage {
             view,
             mesh: &self.mesh,
             verts,
+            clip,
             id_bits: coverage::id_bits(self.mesh.tris.len()),
         }
+    }
+}
+
+/// Makes `v` hold `n` values: reset in place with `clear` when it already
+/// has `n`, else made anew by `make`.
+fn reset<T: Send + Sync>(
+    v: &mut Vec<T>,
+    n: usize,
+    make: impl Fn() -> T + Sync + Send,
+    clear: impl Fn(&T) + Sync + Send,
+) {
+    if v.len() == n {
+        v.par_iter().with_min_len(1 << 14).for_each(clear);
+    } else {
+        *v = par_vec(n, make);
     }
 }
 
