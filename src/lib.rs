@@ -22,6 +22,7 @@ pub mod pipeline;
 pub mod raster;
 pub mod raycast;
 pub mod real;
+pub mod report;
 pub mod sampling;
 pub mod scene;
 

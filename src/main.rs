@@ -40,6 +40,25 @@ enum Command {
     Scene(SceneArgs),
     /// Rasterize a scene in a shading mode (flat, gouraud, phong).
     Raster(RasterArgs),
+    /// Sweep shading modes and tessellations against the reference: error
+    /// against run time, tables, plots, images and an HTML page.
+    Report(ReportArgs),
+}
+
+#[derive(Args)]
+struct ReportArgs {
+    /// The scene file (default: the built-in sphere on a plane,
+    /// reference/report_default.toml).
+    scene: Option<PathBuf>,
+    /// Output folder (default out/report/<scene>).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Trimmed sweeps (for tests and CI).
+    #[arg(long)]
+    quick: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
 }
 
 #[derive(Args)]
@@ -220,6 +239,7 @@ fn main() -> ExitCode {
         Command::Compare(args) => compare(args),
         Command::Scene(args) => scene(args).map(|()| ExitCode::SUCCESS),
         Command::Raster(args) => raster(args).map(|()| ExitCode::SUCCESS),
+        Command::Report(args) => report(args).map(|()| ExitCode::SUCCESS),
     };
     match result {
         Ok(code) => code,
@@ -256,6 +276,9 @@ impl Progress {
             self.bar.set_draw_target(ProgressDrawTarget::stderr());
         }
         self.bar.inc(n);
+    }
+    fn grow_total(&self, total: u64) {
+        self.bar.set_length(total);
     }
     fn finish(&self) {
         self.bar.finish_and_clear();
@@ -608,4 +631,39 @@ fn median(xs: &mut [f64]) -> f64 {
         n if n % 2 == 1 => xs[n / 2],
         n => 0.5 * (xs[n / 2 - 1] + xs[n / 2]),
     }
+}
+
+fn report(args: ReportArgs) -> Result<()> {
+    use phongref::report;
+    let (scene, name) = match &args.scene {
+        Some(path) => (
+            Scene::load(path)?,
+            path.file_stem()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .to_string(),
+        ),
+        None => (report::default_scene()?, report::DEFAULT_NAME.to_string()),
+    };
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| report::default_dir(&name));
+    if dir.is_file() {
+        return Err(Error::Usage(format!(
+            "{}: is a file, not an output folder",
+            dir.display()
+        )));
+    }
+    let config = report::Config::new(args.quick);
+    let (result, _) = with_threads(args.threads, || {
+        let progress = Progress::new(1);
+        progress.grow_total(report::planned_work(&scene, &config));
+        let result = report::run(&scene, &name, &config, &dir, &|n| progress.inc(n));
+        progress.finish();
+        result
+    })?;
+    let r = result?;
+    print!("{}", report::summary_text(&r, &dir));
+    Ok(())
 }

@@ -1,0 +1,731 @@
+//! `phongref report`: what each shading mode buys for its run time.
+//!
+//! [`run`] sweeps a scene and writes the report folder:
+//!
+//! - every rasterizer mode (flat, gouraud, phong) at each tessellation
+//!   level of [`Config::levels`] (spheres as uv spheres, planes as grids;
+//!   [`sweep::tessellated`]), and the ray cast of each same mesh;
+//! - errors of each against (a) the analytic reference, the exact ray cast
+//!   at the pixel centres the rasterizer samples, and (b) the ray cast of
+//!   the same mesh, both without shadows (the rasterizer has none): (b)
+//!   isolates interpolation error, (a) adds tessellation error;
+//! - the error of leaving shadows out and the f32-against-f64 error of the
+//!   reference itself, each as its own row;
+//! - convergence: error against run time for samples per pixel and for
+//!   area-light samples, each against a high-sample reference, with the
+//!   fitted slope of log error against log samples.
+//!
+//! Every render is timed as the median of several runs after a warm-up
+//! ([`sweep::Meter`]). The folder gets `report.md`, `report.json`,
+//! `report.csv`, the plots `error_vs_time.{svg,png}` and
+//! `convergence.{svg,png}`, the images and heatmaps, and `index.html`.
+
+mod glyphs;
+mod html;
+pub use html::summary_text;
+mod plot;
+pub mod sweep;
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::film::Film;
+use crate::geometry::Geometry;
+use crate::oracle::{self, Mask, Metrics};
+use crate::pipeline::{exr_attributes, Prepared};
+use crate::raster::{Mode, Rasterizer};
+use crate::raycast::{Precision, RenderOptions};
+use crate::scene::Scene;
+
+use sweep::{Meter, Timing};
+
+/// The built-in default scene (`reference/report_default.toml`).
+pub const DEFAULT_SCENE: &str = include_str!("../../reference/report_default.toml");
+
+/// The name the built-in scene is reported under.
+pub const DEFAULT_NAME: &str = "report_default";
+
+/// The heatmaps of the shading modes all share this scale: black is 0,
+/// pale yellow this error or more.
+pub const MODE_HEATMAP_MAX: f64 = 0.1;
+
+/// Parses the built-in default scene.
+pub fn default_scene() -> Result<Scene> {
+    Scene::from_source(
+        Path::new(concat!("reference/", "report_default.toml")),
+        DEFAULT_SCENE,
+    )
+}
+
+/// What to sweep.
+#[derive(Clone, Debug, Serialize)]
+pub struct Config {
+    /// Trimmed sweeps (`--quick`, for tests and CI).
+    pub quick: bool,
+    /// Tessellation levels: uv stacks per level (slices are twice that).
+    pub levels: Vec<u32>,
+    /// Timed runs after the warm-up, at most.
+    pub max_runs: u32,
+    /// Samples per pixel of the spp series.
+    pub spp_series: Vec<u32>,
+    /// Samples per pixel of its reference.
+    pub spp_reference: u32,
+    /// Samples per area light of the light-sample series.
+    pub light_series: Vec<u32>,
+    /// Samples per area light of its reference.
+    pub light_reference: u32,
+    /// The fewest quads per side of a plane's grid.
+    pub min_plane_grid: u32,
+    /// Pixels of the convergence images (the camera's image scaled down).
+    pub convergence_pixels: u32,
+    /// Samples per area light of the analytic reference, for scenes that
+    /// have area lights (the rasterizer uses the scene's own count).
+    pub area_reference_samples: u32,
+}
+
+impl Config {
+    /// The full sweep, or the trimmed one with `quick`.
+    pub fn new(quick: bool) -> Config {
+        if quick {
+            Config {
+                quick,
+                levels: vec![4, 12, 40],
+                max_runs: 2,
+                min_plane_grid: 8,
+                spp_series: vec![1, 4, 16],
+                spp_reference: 256,
+                light_series: vec![1, 4, 16, 64],
+                light_reference: 1024,
+                convergence_pixels: 2048,
+                area_reference_samples: 256,
+            }
+        } else {
+            Config {
+                quick,
+                levels: vec![4, 8, 16, 32, 64, 96, 128],
+                max_runs: 5,
+                min_plane_grid: 8,
+                spp_series: vec![1, 4, 16, 64, 256],
+                spp_reference: 1024,
+                light_series: vec![1, 4, 16, 64, 256, 1024],
+                light_reference: 4096,
+                convergence_pixels: 8192,
+                area_reference_samples: 1024,
+            }
+        }
+    }
+}
+
+impl Config {
+    /// Planes are drawn as grids of this many quads per side at level
+    /// `stacks`: `stacks`, and at least [`Config::min_plane_grid`].
+    pub fn plane_grid(&self, stacks: u32) -> u32 {
+        stacks.max(self.min_plane_grid).max(1)
+    }
+}
+
+/// Errors of an image against a reference.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Errors {
+    /// Root-mean-square error over every channel of every pixel.
+    pub rmse: f64,
+    /// Mean absolute error.
+    pub mae: f64,
+    /// Largest channel difference.
+    pub max_abs: f64,
+    /// Peak SNR in dB (peak 1); `None` when the images are identical.
+    pub psnr: Option<f64>,
+    /// Mean LDR-FLIP.
+    pub flip_mean: f64,
+    /// Pixels with a channel difference over 1e-3.
+    pub over_1e3: u64,
+}
+
+impl From<&Metrics> for Errors {
+    fn from(m: &Metrics) -> Errors {
+        Errors {
+            rmse: m.rmse,
+            mae: m.mae,
+            max_abs: m.max_abs,
+            psnr: m.psnr.is_finite().then_some(m.psnr),
+            flip_mean: m.flip_mean,
+            over_1e3: m.over_fail,
+        }
+    }
+}
+
+/// Measures `image` against `reference` over every pixel.
+pub fn errors(reference: &Film, image: &Film) -> Result<Errors> {
+    let thresholds = oracle::Thresholds {
+        idiff: Some(oracle::IdiffThresholds {
+            fail: 1e-3,
+            ..oracle::IdiffThresholds::default()
+        }),
+        limits: Vec::new(),
+    };
+    let m = oracle::compare(
+        reference,
+        image,
+        &oracle::Options::with_thresholds(thresholds),
+    )?;
+    Ok(Errors::from(&m))
+}
+
+/// One tessellation level.
+#[derive(Clone, Debug, Serialize)]
+pub struct Level {
+    /// uv stacks of every sphere (slices are twice that).
+    pub stacks: u32,
+    /// Quads per side of every plane's grid.
+    pub plane_grid: u32,
+    /// Triangles of the scene's spheres.
+    pub sphere_triangles: u64,
+    /// All triangles drawn.
+    pub triangles: u64,
+}
+
+impl Level {
+    /// `uv 16x32`.
+    pub fn label(&self) -> String {
+        format!("uv {}x{}", self.stacks, 2 * self.stacks)
+    }
+}
+
+/// One renderer at one tessellation level.
+#[derive(Clone, Debug, Serialize)]
+pub struct ModeRow {
+    /// `flat`, `gouraud`, `phong` or `raycast_mesh`.
+    pub renderer: String,
+    /// Index into [`Report::levels`].
+    pub level: usize,
+    /// uv stacks of the level.
+    pub stacks: u32,
+    /// Triangles of the spheres.
+    pub sphere_triangles: u64,
+    /// All triangles.
+    pub triangles: u64,
+    /// Render time.
+    pub time: Timing,
+    /// Against the analytic reference, no shadows.
+    pub vs_analytic: Errors,
+    /// Against the ray cast of the same mesh (`None` for the ray cast).
+    pub vs_mesh: Option<Errors>,
+    /// The image (PNG), relative to the report folder.
+    pub image: String,
+    /// Heatmap against the analytic reference.
+    pub heatmap_analytic: String,
+    /// Heatmap against the mesh ray cast.
+    pub heatmap_mesh: Option<String>,
+}
+
+/// The reference's own rows.
+#[derive(Clone, Debug, Serialize)]
+pub struct ReferenceRows {
+    /// Samples per area light in the reference renders (`None`: the
+    /// scene's own; only area lights have a count).
+    pub light_samples: Option<u32>,
+    /// The analytic ray cast without shadows (reference a).
+    pub no_shadows: Timing,
+    /// The analytic ray cast with the scene's shadows.
+    pub shadows: Timing,
+    /// The reference with shadows against the one without.
+    pub shadows_left_out: Errors,
+    /// The f32 evaluation of the reference (with shadows).
+    pub f32_time: Timing,
+    /// f32 against f64, both with shadows.
+    pub f32_vs_f64: Errors,
+}
+
+/// One point of a convergence series.
+#[derive(Clone, Debug, Serialize)]
+pub struct SeriesPoint {
+    /// Samples (per pixel, or per area light).
+    pub samples: u32,
+    /// Render time.
+    pub time: Timing,
+    /// Against the series' reference.
+    pub errors: Errors,
+    /// The image (PNG).
+    pub image: String,
+}
+
+/// A convergence series.
+#[derive(Clone, Debug, Serialize)]
+pub struct Series {
+    /// `spp` or `light_samples`.
+    pub name: String,
+    /// What varies, in words.
+    pub description: String,
+    /// Image width.
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// Samples of the reference.
+    pub reference_samples: u32,
+    /// Its render time (one run).
+    pub reference_time: Timing,
+    /// The points, samples increasing.
+    pub points: Vec<SeriesPoint>,
+    /// Least-squares slope of ln RMSE against ln samples.
+    pub slope: f64,
+}
+
+/// The scene reported on.
+#[derive(Clone, Debug, Serialize)]
+pub struct SceneInfo {
+    /// Its name (the output folder's).
+    pub name: String,
+    /// Its file (`reference/report_default.toml` for the built-in one).
+    pub file: String,
+    /// SHA-256 of its text.
+    pub sha256: String,
+    /// Image width.
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// The specular model.
+    pub model: String,
+    /// Number of lights.
+    pub lights: usize,
+    /// Number of objects.
+    pub objects: usize,
+}
+
+/// Everything a report measured.
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    /// phongref's version.
+    pub version: String,
+    /// The scene.
+    pub scene: SceneInfo,
+    /// Worker threads every render ran on.
+    pub threads: usize,
+    /// `release` or `debug`.
+    pub build: String,
+    /// The sweep.
+    pub config: Config,
+    /// How times are taken, in words.
+    pub timing: String,
+    /// The tessellation levels.
+    pub levels: Vec<Level>,
+    /// Each renderer at each level: flat, gouraud, phong, then the mesh ray
+    /// cast, level by level.
+    pub modes: Vec<ModeRow>,
+    /// The reference's rows.
+    pub reference: ReferenceRows,
+    /// Samples-per-pixel series.
+    pub spp: Series,
+    /// Area-light-samples series.
+    pub light_samples: Series,
+    /// Files written, relative to the report folder.
+    pub files: Vec<String>,
+    /// Wall time of the whole report, seconds.
+    pub total_s: f64,
+}
+
+impl Report {
+    /// The row of `renderer` at level `level`.
+    pub fn row(&self, renderer: &str, level: usize) -> Option<&ModeRow> {
+        self.modes
+            .iter()
+            .find(|r| r.renderer == renderer && r.level == level)
+    }
+}
+
+/// The default output folder: `out/report/<name>`.
+pub fn default_dir(name: &str) -> PathBuf {
+    Path::new("out").join("report").join(name)
+}
+
+/// Writes files into the report folder and remembers them.
+struct Files {
+    dir: PathBuf,
+    written: Vec<String>,
+    scene: Scene,
+}
+
+impl Files {
+    fn path(&mut self, rel: &str) -> PathBuf {
+        self.written.push(rel.to_string());
+        self.dir.join(rel)
+    }
+    fn png(&mut self, rel: &str, film: &Film) -> Result<String> {
+        film.write_png(&self.path(rel), false)?;
+        Ok(rel.to_string())
+    }
+    fn exr(&mut self, rel: &str, film: &Film, options: &str) -> Result<String> {
+        let attributes = exr_attributes(&self.scene, options);
+        film.write_exr(&self.path(rel), &attributes)?;
+        Ok(rel.to_string())
+    }
+    fn heatmap(
+        &mut self,
+        rel: &str,
+        reference: &Film,
+        image: &Film,
+        max: Option<f64>,
+    ) -> Result<String> {
+        oracle::write_heatmap(&self.path(rel), reference, image, &Mask::All, max)?;
+        Ok(rel.to_string())
+    }
+    fn text(&mut self, rel: &str, text: &str) -> Result<()> {
+        let path = self.path(rel);
+        crate::film::write_atomic(&path, |f| {
+            use std::io::Write;
+            f.write_all(text.as_bytes())
+        })
+    }
+}
+
+/// The work units [`run`] reports in all, for a progress bar.
+pub fn planned_work(scene: &Scene, config: &Config) -> u64 {
+    let meter = Meter {
+        progress: &|_| {},
+        max_runs: config.max_runs,
+    };
+    let area = reference_light_samples(scene, config);
+    let mut total = 0;
+    // The analytic references: no shadows, shadows, f32.
+    total += 3 * meter.planned(sweep::raycast_cost(scene, 1, area));
+    for &stacks in &config.levels {
+        let level = sweep::tessellated(scene, stacks, config.plane_grid(stacks));
+        total += meter.planned(sweep::raycast_cost(&level, 1, area));
+        total += 3 * meter.planned(sweep::raster_cost(&level));
+    }
+    let small = sweep::resized(scene, config.convergence_pixels);
+    total += sweep::raycast_cost(&small, config.spp_reference, area);
+    for &n in &config.spp_series {
+        total += meter.planned(sweep::raycast_cost(&small, n, area));
+    }
+    let (lit, _) = sweep::with_area_light(&small);
+    total += sweep::raycast_cost(&lit, 1, Some(config.light_reference));
+    for &n in &config.light_series {
+        total += meter.planned(sweep::raycast_cost(&lit, 1, Some(n)));
+    }
+    total
+}
+
+/// Area-light samples of the analytic references: the config's count when
+/// the scene has area lights.
+fn reference_light_samples(scene: &Scene, config: &Config) -> Option<u32> {
+    scene
+        .lights
+        .iter()
+        .any(|l| l.is_area())
+        .then_some(config.area_reference_samples)
+}
+
+/// Ray-casts `prepared` with `options`, reporting progress in work units.
+fn raycast(prepared: &Prepared, options: &RenderOptions, progress: &(dyn Fn(u64) + Sync)) -> Film {
+    let spp = options
+        .samples_per_pixel
+        .unwrap_or(prepared.scene.render.samples_per_pixel);
+    let per_pixel =
+        u64::from(spp) * (1 + sweep::light_work(&prepared.scene, options.light_samples));
+    prepared.render(options, &|n| progress(n * per_pixel)).0
+}
+
+/// Runs the report on `scene` (named `name`) and writes it into `dir`.
+/// Renders run on the current rayon pool; `progress` gets work units, in
+/// all [`planned_work`].
+pub fn run(
+    scene: &Scene,
+    name: &str,
+    config: &Config,
+    dir: &Path,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Report> {
+    let start = Instant::now();
+    if config.levels.is_empty() || config.levels.iter().any(|&s| s < 2) {
+        return Err(Error::Usage(
+            "tessellation levels need at least 2 stacks".into(),
+        ));
+    }
+    let mut files = Files {
+        dir: dir.to_path_buf(),
+        written: Vec::new(),
+        scene: scene.clone(),
+    };
+    let meter = Meter {
+        progress,
+        max_runs: config.max_runs,
+    };
+    let area = reference_light_samples(scene, config);
+    let mut scene_text = String::new();
+    if let Ok(text) = std::fs::read_to_string(&scene.file) {
+        scene_text = text;
+    } else if name == DEFAULT_NAME {
+        scene_text = DEFAULT_SCENE.to_string();
+    }
+    if !scene_text.is_empty() {
+        files.text("scene.toml", &scene_text)?;
+    }
+
+    // The analytic references.
+    let analytic = Prepared::from_scene(scene.clone(), false, 0.0);
+    let base = RenderOptions {
+        samples_per_pixel: Some(1),
+        light_samples: area,
+        ..RenderOptions::default()
+    };
+    let no_shadows = RenderOptions {
+        no_shadows: true,
+        ..base.clone()
+    };
+    let cost = sweep::raycast_cost(scene, 1, area);
+    let (reference, t_ref) = meter.time(cost, |p| raycast(&analytic, &no_shadows, p));
+    let (shadowed, t_shadowed) = meter.time(cost, |p| raycast(&analytic, &base, p));
+    let f32_options = RenderOptions {
+        precision: Precision::F32,
+        ..base.clone()
+    };
+    let (single, t_single) = meter.time(cost, |p| raycast(&analytic, &f32_options, p));
+    files.png("images/analytic.png", &reference)?;
+    files.exr(
+        "images/analytic.exr",
+        &reference,
+        &no_shadows.describe(scene),
+    )?;
+    files.png("images/analytic_shadows.png", &shadowed)?;
+    files.exr(
+        "images/analytic_shadows.exr",
+        &shadowed,
+        &base.describe(scene),
+    )?;
+    files.png("images/analytic_f32.png", &single)?;
+    files.heatmap("heatmaps/shadows_left_out.png", &shadowed, &reference, None)?;
+    files.heatmap("heatmaps/f32_vs_f64.png", &shadowed, &single, None)?;
+    let reference_rows = ReferenceRows {
+        light_samples: area,
+        no_shadows: t_ref,
+        shadows: t_shadowed,
+        shadows_left_out: errors(&shadowed, &reference)?,
+        f32_time: t_single,
+        f32_vs_f64: errors(&shadowed, &single)?,
+    };
+    drop((shadowed, single, analytic));
+
+    // The shading modes and the mesh ray casts, level by level.
+    let mut levels = Vec::new();
+    let mut modes = Vec::new();
+    for (li, &stacks) in config.levels.iter().enumerate() {
+        let grid = config.plane_grid(stacks);
+        let level_scene = sweep::tessellated(scene, stacks, grid);
+        let geometry = Geometry::build(&level_scene, true);
+        let spheres = scene
+            .objects
+            .iter()
+            .filter(|o| matches!(o.shape, crate::scene::Shape::Sphere { .. }))
+            .count() as u64;
+        let level = Level {
+            stacks,
+            plane_grid: grid,
+            sphere_triangles: spheres * sweep::uv_triangles(stacks),
+            triangles: geometry.triangles.len() as u64,
+        };
+        let tag = format!("uv{stacks:03}");
+        let mesh = Prepared::from_scene(level_scene.clone(), true, 0.0);
+        let cost = sweep::raycast_cost(&level_scene, 1, area);
+        let (mesh_film, t_mesh) = meter.time(cost, |p| raycast(&mesh, &no_shadows, p));
+        drop(mesh);
+        let rasterizer = Rasterizer::new(&level_scene, &geometry);
+        let mut rows = Vec::new();
+        for mode in Mode::ALL {
+            let cost = sweep::raster_cost(&level_scene);
+            let (film, time) = meter.time(cost, |p| {
+                let film = rasterizer.draw(mode).0;
+                p(cost);
+                film
+            });
+            let r = mode.name();
+            rows.push(ModeRow {
+                renderer: r.to_string(),
+                level: li,
+                stacks,
+                sphere_triangles: level.sphere_triangles,
+                triangles: level.triangles,
+                time,
+                vs_analytic: errors(&reference, &film)?,
+                vs_mesh: Some(errors(&mesh_film, &film)?),
+                image: files.png(&format!("images/{tag}_{r}.png"), &film)?,
+                heatmap_analytic: files.heatmap(
+                    &format!("heatmaps/{tag}_{r}_vs_analytic.png"),
+                    &reference,
+                    &film,
+                    Some(MODE_HEATMAP_MAX),
+                )?,
+                heatmap_mesh: Some(files.heatmap(
+                    &format!("heatmaps/{tag}_{r}_vs_mesh.png"),
+                    &mesh_film,
+                    &film,
+                    Some(MODE_HEATMAP_MAX),
+                )?),
+            });
+        }
+        rows.push(ModeRow {
+            renderer: "raycast_mesh".into(),
+            level: li,
+            stacks,
+            sphere_triangles: level.sphere_triangles,
+            triangles: level.triangles,
+            time: t_mesh,
+            vs_analytic: errors(&reference, &mesh_film)?,
+            vs_mesh: None,
+            image: files.png(&format!("images/{tag}_raycast_mesh.png"), &mesh_film)?,
+            heatmap_analytic: files.heatmap(
+                &format!("heatmaps/{tag}_raycast_mesh_vs_analytic.png"),
+                &reference,
+                &mesh_film,
+                Some(MODE_HEATMAP_MAX),
+            )?,
+            heatmap_mesh: None,
+        });
+        modes.extend(rows);
+        levels.push(level);
+    }
+    drop(reference);
+
+    // Convergence.
+    let small = sweep::resized(scene, config.convergence_pixels);
+    let spp = series(
+        &meter,
+        &mut files,
+        SeriesSpec {
+            name: "spp",
+            description: "samples per pixel (stratified k x k, box filter), shadows on".into(),
+            scene: &small,
+            reference: config.spp_reference,
+            samples: &config.spp_series,
+            options: &|n| RenderOptions {
+                samples_per_pixel: Some(n),
+                light_samples: area,
+                ..RenderOptions::default()
+            },
+        },
+    )?;
+    let (lit, what) = sweep::with_area_light(&small);
+    let light_samples = series(
+        &meter,
+        &mut files,
+        SeriesSpec {
+            name: "light_samples",
+            description: format!("samples per area light, 1 sample per pixel, shadows on ({what})"),
+            scene: &lit,
+            reference: config.light_reference,
+            samples: &config.light_series,
+            options: &|n| RenderOptions {
+                samples_per_pixel: Some(1),
+                light_samples: Some(n),
+                ..RenderOptions::default()
+            },
+        },
+    )?;
+
+    let threads = rayon::current_num_threads();
+    let mut report = Report {
+        version: env!("CARGO_PKG_VERSION").to_string(),
+        scene: SceneInfo {
+            name: name.to_string(),
+            file: scene.file.display().to_string(),
+            sha256: scene.sha256.clone(),
+            width: scene.camera.width,
+            height: scene.camera.height,
+            model: format!("{:?}", scene.render.model).to_lowercase(),
+            lights: scene.lights.len(),
+            objects: scene.objects.len(),
+        },
+        threads,
+        build: if cfg!(debug_assertions) {
+            "debug"
+        } else {
+            "release"
+        }
+        .to_string(),
+        config: config.clone(),
+        timing: format!(
+            "wall time of the render alone (BVH build and rasterizer set-up excluded), \
+             median of up to {} timed runs after one warm-up run (3 when the warm-up took \
+             0.1 s or more), on {threads} threads",
+            config.max_runs
+        ),
+        levels,
+        modes,
+        reference: reference_rows,
+        spp,
+        light_samples,
+        files: Vec::new(),
+        total_s: 0.0,
+    };
+    plot::write_all(&report, &mut files)?;
+    // The text outputs list every file, themselves included.
+    for rel in ["report.md", "report.csv", "report.json", "index.html"] {
+        files.written.push(rel.to_string());
+    }
+    report.files = files.written.clone();
+    report.total_s = start.elapsed().as_secs_f64();
+    files.written.clear();
+    files.text("report.md", &html::markdown(&report))?;
+    files.text("report.csv", &html::csv(&report))?;
+    let json = serde_json::to_string_pretty(&report)
+        .map_err(|e| Error::Usage(format!("cannot encode the report: {e}")))?;
+    files.text("report.json", &(json + "\n"))?;
+    files.text("index.html", &html::page(&report))?;
+    Ok(report)
+}
+
+/// What a convergence series renders.
+struct SeriesSpec<'a> {
+    name: &'a str,
+    description: String,
+    scene: &'a Scene,
+    reference: u32,
+    samples: &'a [u32],
+    options: &'a dyn Fn(u32) -> RenderOptions,
+}
+
+fn series(meter: &Meter, files: &mut Files, spec: SeriesSpec) -> Result<Series> {
+    let prepared = Prepared::from_scene(spec.scene.clone(), false, 0.0);
+    let light_samples = |o: &RenderOptions| o.light_samples;
+    let cost = |n: u32| {
+        let o = (spec.options)(n);
+        sweep::raycast_cost(
+            spec.scene,
+            o.samples_per_pixel.unwrap_or(1),
+            light_samples(&o),
+        )
+    };
+    let ref_options = (spec.options)(spec.reference);
+    let (reference, reference_time) = meter.once(|p| raycast(&prepared, &ref_options, p));
+    let name = spec.name;
+    files.png(&format!("convergence/{name}_reference.png"), &reference)?;
+    let mut points = Vec::new();
+    for &n in spec.samples {
+        let options = (spec.options)(n);
+        let (film, time) = meter.time(cost(n), |p| raycast(&prepared, &options, p));
+        points.push(SeriesPoint {
+            samples: n,
+            time,
+            errors: errors(&reference, &film)?,
+            image: files.png(&format!("convergence/{name}_{n:04}.png"), &film)?,
+        });
+    }
+    let slope = sweep::log_log_slope(
+        &points
+            .iter()
+            .map(|p| (f64::from(p.samples), p.errors.rmse))
+            .collect::<Vec<_>>(),
+    );
+    Ok(Series {
+        name: name.to_string(),
+        description: spec.description,
+        width: spec.scene.camera.width,
+        height: spec.scene.camera.height,
+        reference_samples: spec.reference,
+        reference_time,
+        points,
+        slope,
+    })
+}
