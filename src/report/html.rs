@@ -390,7 +390,10 @@ padding:0 1em;color:#222}table{border-collapse:collapse;margin:1em 0;font-size:1
 td,th{border:1px solid #ccc;padding:3px 8px}th{background:#f3f3f3}td.num{text-align:right;\
 font-variant-numeric:tabular-nums}img{image-rendering:pixelated;max-width:100%}\
 figure{display:inline-block;margin:4px;text-align:center;font-size:12px}\
-figure img{width:256px}.plot img{width:960px}.grid td{vertical-align:top}";
+figure img{height:192px;width:auto}.grid figure img{height:150px}.plot img{width:960px}.grid td{vertical-align:top}";
+
+/// Picks one image of a row.
+type Pick = fn(&ModeRow) -> Option<&str>;
 
 /// `index.html`: everything in one page.
 pub(super) fn page(report: &Report) -> String {
@@ -438,7 +441,12 @@ pub(super) fn page(report: &Report) -> String {
         );
         s += &series_table(series).html();
         for p in &series.points {
-            s += &img(&p.image, &format!("{} samples", p.samples));
+            let unit = if series.name == "spp" {
+                "spp"
+            } else {
+                "light samples"
+            };
+            s += &img(&p.image, &format!("{} {unit}", p.samples));
         }
         s += &img(
             &format!("convergence/{}_reference.png", series.name),
@@ -453,26 +461,37 @@ pub(super) fn page(report: &Report) -> String {
          yellow {} or more).</p>",
         fmt_g(MODE_HEATMAP_MAX, 3)
     );
-    s += "<table class=\"grid\">\n";
+    s += "<table class=\"grid\">\n<tr><th>level</th>";
+    let renderers = ["raycast_mesh", "flat", "gouraud", "phong"];
+    for r in renderers {
+        let _ = write!(s, "<th>{}</th>", renderer_name(r));
+    }
+    s += "</tr>\n";
     for (li, level) in report.levels.iter().enumerate() {
-        let _ = write!(
-            s,
-            "<tr><th>{}<br>{} triangles</th>",
-            esc(&level.label()),
-            count_label(level.triangles)
-        );
-        for renderer in ["raycast_mesh", "flat", "gouraud", "phong"] {
-            s += "<td>";
-            if let Some(r) = report.row(renderer, li) {
-                s += &img(&r.image, renderer_name(renderer));
-                s += &img(&r.heatmap_analytic, "vs analytic");
-                if let Some(h) = &r.heatmap_mesh {
-                    s += &img(h, "vs mesh");
-                }
+        let rows: [(&str, Pick); 3] = [
+            ("image", |r| Some(r.image.as_str())),
+            ("vs analytic", |r| Some(r.heatmap_analytic.as_str())),
+            ("vs mesh", |r| r.heatmap_mesh.as_deref()),
+        ];
+        for (k, (what, pick)) in rows.iter().enumerate() {
+            s += "<tr>";
+            if k == 0 {
+                let _ = write!(
+                    s,
+                    "<th rowspan=\"3\">{}<br>{} triangles</th>",
+                    esc(&level.label()),
+                    count_label(level.triangles)
+                );
             }
-            s += "</td>";
+            for renderer in renderers {
+                s += "<td>";
+                if let Some(src) = report.row(renderer, li).and_then(pick) {
+                    s += &img(src, what);
+                }
+                s += "</td>";
+            }
+            s += "</tr>\n";
         }
-        s += "</tr>\n";
     }
     s += "</table>\n</body></html>\n";
     s

@@ -132,6 +132,29 @@ fn convergence_chart(report: &Report) -> Chart {
     }
 }
 
+/// An axis tick: plain decimals from 0.001 to 99999 (`0.01`, `250`),
+/// else `2e-5`.
+pub fn tick(v: f64) -> String {
+    if !(v.is_finite() && v > 0.0) {
+        return fmt_g(v, 2);
+    }
+    if (1e-3..1e5).contains(&v) {
+        let digits = (-(v.log10().floor()) + 1.0).max(0.0) as usize;
+        let s = format!("{v:.digits$}");
+        let s = if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        };
+        return s;
+    }
+    let e = v.log10().floor();
+    let m = v / 10f64.powf(e);
+    let m = format!("{m:.1}");
+    let m = m.trim_end_matches('0').trim_end_matches('.');
+    format!("{m}e{}", e as i32)
+}
+
 /// A log range covering `values` with a margin.
 fn log_range(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
     let (lo, hi) = values
@@ -203,8 +226,8 @@ where
         .configure_mesh()
         .x_desc(&c.x_desc)
         .y_desc(&c.y_desc)
-        .x_label_formatter(&|v| fmt_g(*v, 2))
-        .y_label_formatter(&|v| fmt_g(*v, 2))
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
         .label_style(("sans-serif", fonts.tick))
         .axis_desc_style(("sans-serif", fonts.axis))
         .light_line_style(RGBColor(235, 235, 235))
@@ -301,4 +324,26 @@ fn write_chart(files: &mut Files, stem: &str, c: &Chart) -> Result<()> {
 pub(super) fn write_all(report: &Report, files: &mut Files) -> Result<()> {
     write_chart(files, "error_vs_time", &modes_chart(report))?;
     write_chart(files, "convergence", &convergence_chart(report))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ticks_read_plainly() {
+        let t: Vec<String> = [
+            1e-5, 2.5e-5, 1e-3, 0.02, 0.5, 1.0, 3.0, 10.0, 250.0, 1000.0, 2e6,
+        ]
+        .iter()
+        .map(|&v| tick(v))
+        .collect();
+        assert_eq!(
+            t,
+            ["1e-5", "2.5e-5", "0.001", "0.02", "0.5", "1", "3", "10", "250", "1000", "2e6"]
+        );
+        assert_eq!(count_label(48), "48");
+        assert_eq!(count_label(6016), "6.0k");
+        assert_eq!(count_label(97792), "98k");
+    }
 }
