@@ -405,7 +405,11 @@ pub(super) fn page(report: &Report) -> String {
         prose(&summary(report)).replace("\n\n", "</p><p>")
     );
     s += "<p>Files: <a href=\"report.md\">report.md</a>, <a href=\"report.json\">report.json</a>, \
-          <a href=\"report.csv\">report.csv</a>, <a href=\"scene.toml\">scene.toml</a>.</p>\n";
+          <a href=\"report.csv\">report.csv</a>";
+    if let Some(copy) = &report.scene.copy {
+        let _ = write!(s, ", <a href=\"{0}\">{0}</a>", esc(copy));
+    }
+    s += ".</p>\n";
     s += "<h2>Error against run time</h2>\n<div class=\"plot\">";
     s += "<img src=\"error_vs_time.svg\" alt=\"error against run time, log-log\"></div>\n";
     s += "<p>Each point is one tessellation level, labelled with its triangle count; lower is \

@@ -280,6 +280,8 @@ pub struct SceneInfo {
     pub name: String,
     /// Its file (`reference/report_default.toml` for the built-in one).
     pub file: String,
+    /// Its copy in the report folder, if the text could be read.
+    pub copy: Option<String>,
     /// SHA-256 of its text.
     pub sha256: String,
     /// Image width.
@@ -454,15 +456,22 @@ pub fn run(
         max_runs: config.max_runs,
     };
     let area = reference_light_samples(scene, config);
-    let mut scene_text = String::new();
-    if let Ok(text) = std::fs::read_to_string(&scene.file) {
-        scene_text = text;
-    } else if name == DEFAULT_NAME {
-        scene_text = DEFAULT_SCENE.to_string();
-    }
-    if !scene_text.is_empty() {
-        files.text("scene.toml", &scene_text)?;
-    }
+    // A copy of the scene file (`scene.toml` or `scene.json`), as a record.
+    let scene_text = std::fs::read_to_string(&scene.file)
+        .ok()
+        .or_else(|| (name == DEFAULT_NAME).then(|| DEFAULT_SCENE.to_string()));
+    let scene_copy = match scene_text {
+        Some(text) => {
+            let json = scene
+                .file
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+            let rel = if json { "scene.json" } else { "scene.toml" };
+            files.text(rel, &text)?;
+            Some(rel.to_string())
+        }
+        None => None,
+    };
 
     // The analytic references.
     let analytic = Prepared::from_scene(scene.clone(), false, 0.0);
@@ -630,6 +639,7 @@ pub fn run(
         scene: SceneInfo {
             name: name.to_string(),
             file: scene.file.display().to_string(),
+            copy: scene_copy,
             sha256: scene.sha256.clone(),
             width: scene.camera.width,
             height: scene.camera.height,
