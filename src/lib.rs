@@ -24,6 +24,7 @@ pub mod plan;
 pub mod raster;
 pub mod raycast;
 pub mod real;
+pub mod report;
 pub mod sampling;
 pub mod scene;
 
