@@ -323,26 +323,55 @@ fn an_interrupted_render_leaves_the_previous_output_untouched() {
 
 #[test]
 fn remaining_error_rows_of_the_readme_table() {
-    let e = error_of("[[material]]\nname = \"m\"", "[[material]]\nname = \"m\"\n\n[[material]]\nname = \"m\"");
-    assert!(e.contains("`material[1].name`: material `m` is defined twice"), "{e}");
+    let e = error_of(
+        "[[material]]\nname = \"m\"",
+        "[[material]]\nname = \"m\"\n\n[[material]]\nname = \"m\"",
+    );
+    assert!(
+        e.contains("`material[1].name`: material `m` is defined twice"),
+        "{e}"
+    );
     let e = error_of("far = 100.0", "far = 100.0\nfov_y = 3.0");
     assert!(e.contains("duplicate key"), "{e}");
-    let e = error_of("shape = \"sphere\"", "shape = \"sphere\"\ncenter = [2e15, 0.0, 0.0]");
+    let e = error_of(
+        "shape = \"sphere\"",
+        "shape = \"sphere\"\ncenter = [2e15, 0.0, 0.0]",
+    );
     assert!(e.contains("bad.toml:19: `object[0]`: the object reaches 2.000e15 from the origin; geometry must lie within +-1e15"), "{e}");
     let e = error_of("eye = [0.0, 0.0, 5.0]", "eye = [0.0, 0.0, 5e15]");
-    assert!(e.contains("bad.toml:2: `camera.eye`: coordinates must lie within"), "{e}");
-    let e = Scene::from_source(Path::new("bad.toml"), "[render]\nshadows = true\n").unwrap_err().to_string();
-    assert!(e.contains("bad.toml") && e.contains("missing field `camera`"), "{e}");
+    assert!(
+        e.contains("bad.toml:2: `camera.eye`: coordinates must lie within"),
+        "{e}"
+    );
+    let e = Scene::from_source(Path::new("bad.toml"), "[render]\nshadows = true\n")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("bad.toml") && e.contains("missing field `camera`"),
+        "{e}"
+    );
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("empty.obj"), "v 0 0 0\n").unwrap();
     let src = GOOD.replace("shape = \"sphere\"", "mesh = \"empty.obj\"");
-    let e = Scene::from_source(&dir.path().join("s.toml"), &src).unwrap_err().to_string();
+    let e = Scene::from_source(&dir.path().join("s.toml"), &src)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("empty.obj: the OBJ file has no faces"), "{e}");
     let scene = dir.path().join("s.toml");
     std::fs::write(&scene, GOOD).unwrap();
     let out = dir.path().join("o.exr");
-    for (flag, value, message) in [("--threads", "0", "--threads must be at least 1"), ("--spp", "3", "--spp must be a square")] {
-        let (code, err) = phongref(&["render", scene.to_str().unwrap(), "-o", out.to_str().unwrap(), flag, value]);
+    for (flag, value, message) in [
+        ("--threads", "0", "--threads must be at least 1"),
+        ("--spp", "3", "--spp must be a square"),
+    ] {
+        let (code, err) = phongref(&[
+            "render",
+            scene.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            flag,
+            value,
+        ]);
         assert_eq!(code, 2, "{err}");
         assert!(err.contains(message), "{err}");
         assert!(!out.exists());

@@ -657,9 +657,11 @@ pub fn run(
         config: config.clone(),
         timing: format!(
             "wall time of the render alone (BVH build and rasterizer set-up excluded), \
-             median of up to {} timed runs after one warm-up run (3 when the warm-up took \
-             0.1 s or more), on {threads} threads",
-            config.max_runs
+             median of {} timed runs after one warm-up run when the warm-up took under \
+             10 ms, {} under 0.1 s, else {}; on {threads} threads",
+            3 * config.max_runs,
+            config.max_runs,
+            config.max_runs.min(3)
         ),
         levels,
         modes,

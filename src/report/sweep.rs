@@ -213,16 +213,19 @@ pub struct Meter<'a> {
 }
 
 impl Meter<'_> {
-    /// Runs `f` once as a warm-up (its result is returned), then times up
-    /// to `max_runs` more runs: all of them when the warm-up took under
-    /// 0.1 s, three otherwise (fewer if `max_runs` is smaller). `f` is
-    /// passed the progress callback for work units; `cost` is the units one
-    /// run reports, so skipped runs are reported as done.
+    /// Runs `f` once as a warm-up (its result is returned), then times more
+    /// runs: `3 max_runs` when the warm-up took under 10 ms (millisecond
+    /// renders are the most disturbed by other processes), `max_runs` under
+    /// 0.1 s, and at most three otherwise. `f` is passed the progress
+    /// callback for work units; `cost` is the units one run reports, so
+    /// runs not made are reported as done.
     pub fn time<T>(&self, cost: u64, mut f: impl FnMut(&(dyn Fn(u64) + Sync)) -> T) -> (T, Timing) {
         let start = Instant::now();
         let result = f(self.progress);
         let warm = start.elapsed().as_secs_f64();
-        let runs = if warm < 0.1 {
+        let runs = if warm < 0.01 {
+            3 * self.max_runs
+        } else if warm < 0.1 {
             self.max_runs
         } else {
             self.max_runs.min(3)
@@ -234,7 +237,7 @@ impl Meter<'_> {
             times.push(start.elapsed().as_secs_f64() * 1e3);
             drop(r);
         }
-        (self.progress)(cost * u64::from(self.max_runs - runs));
+        (self.progress)(cost * u64::from(3 * self.max_runs - runs));
         let min_ms = times.iter().copied().fold(f64::INFINITY, f64::min);
         let timing = Timing {
             ms: median(&mut times),
@@ -261,7 +264,7 @@ impl Meter<'_> {
 
     /// The work units `time` reports for a job of `cost` per run.
     pub fn planned(&self, cost: u64) -> u64 {
-        cost * u64::from(1 + self.max_runs)
+        cost * u64::from(1 + 3 * self.max_runs)
     }
 }
 
