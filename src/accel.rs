@@ -1,18 +1,24 @@
-//! The accelerator: an obvhs CWBVH over every primitive, with closest-hit
-//! and any-hit queries whose primitive tests run in `f64`.
+//! The accelerator: a wide BVH over the triangles ([`wide`]) and an obvhs
+//! CWBVH over analytic spheres, with closest-hit and any-hit queries whose
+//! answers are decided by primitive tests in `f64`.
 //!
-//! Traversal is single precision (obvhs); boxes are padded so that the f32
-//! rounding of a ray cannot cull a primitive the f64 ray hits. Triangles use
+//! Traversal is single precision; boxes are padded so that the f32
+//! rounding of a ray cannot cull a primitive the f64 ray hits, and the f32
+//! triangle test is made conservative for the same reason. Triangles use
 //! the watertight test of Woop, Benthin and Wald (JCGT 2013), so a ray
 //! through a shared edge or vertex of a closed mesh always hits one of its
 //! triangles; spheres use the numerically careful quadratic of Haines et al.
 //! (Ray Tracing Gems, ch. 7).
 
-use glam::{DVec3, Vec3A};
+use glam::{DVec3, Vec3, Vec3A};
 use obvhs::aabb::Aabb;
 use obvhs::cwbvh::{builder::build_cwbvh, CwBvh};
-use obvhs::ray::Ray;
 use obvhs::BvhBuildParams;
+
+pub mod wide;
+
+use wide::Prep;
+pub use wide::{BuildParams, Ray32, Wide};
 
 use crate::geometry::{Geometry, Sphere, Triangle};
 
@@ -123,11 +129,21 @@ impl Ray64 {
     }
 }
 
-/// The BVH over a [`Geometry`].
+/// The BVH over a [`Geometry`]: an 8-wide BVH over the triangles (the
+/// fast path, [`Wide`]) and an obvhs CWBVH over the analytic spheres.
+///
+/// Queries run the f32 traversal with a conservative watertight triangle
+/// test (every triangle the exact ray might hit is a candidate, see
+/// [`wide`]) and decide each candidate with the exact f64 test of
+/// [`Ray64`], so the answers are those of an all-f64 traversal: f32
+/// rounding neither loses nor invents a hit, and the hit's `t` and
+/// barycentrics are f64.
 pub struct Accel {
-    bvh: CwBvh,
+    wide: Wide,
+    spheres: CwBvh,
     triangles: usize,
     pad: f32,
+    reach: f32,
 }
 
 /// Pads an f64 box to an f32 one that surely contains it.
@@ -152,8 +168,14 @@ impl Accel {
     /// Builds the BVH. `reach` is the largest coordinate magnitude any ray
     /// origin will have (the eye, the geometry); boxes are padded by a
     /// relative 2^-18 of it, well above the f32 rounding of a ray over that
-    /// range.
+    /// range, and the conservative triangle test uses it for its error
+    /// bounds.
     pub fn build(geometry: &Geometry, reach: f64) -> Accel {
+        Self::build_with(geometry, reach, &BuildParams::default())
+    }
+
+    /// [`Accel::build`] with explicit wide-BVH build parameters.
+    pub fn build_with(geometry: &Geometry, reach: f64, params: &BuildParams) -> Accel {
         let extent = geometry
             .triangles
             .iter()
@@ -161,71 +183,95 @@ impl Accel {
             .chain(geometry.spheres.iter().map(|s| s.center.abs() + s.radius))
             .fold(reach.abs(), |m, p| m.max(p.abs().max_element()));
         let pad = (extent * 2f64.powi(-18)) as f32 + f32::MIN_POSITIVE;
+        let tris: Vec<[Vec3; 3]> = geometry
+            .triangles
+            .iter()
+            .map(|t| t.p.map(|p| p.as_vec3()))
+            .collect();
         let boxes: Vec<Aabb> = geometry
             .triangles
             .iter()
             .map(|t| triangle_box(t, pad))
-            .chain(geometry.spheres.iter().map(|s| sphere_box(s, pad)))
             .collect();
-        let bvh = if boxes.is_empty() {
+        let sphere_boxes: Vec<Aabb> = geometry
+            .spheres
+            .iter()
+            .map(|s| sphere_box(s, pad))
+            .collect();
+        let spheres = if sphere_boxes.is_empty() {
             CwBvh::default()
         } else {
             build_cwbvh(
-                &boxes,
+                &sphere_boxes,
                 BvhBuildParams::medium_build(),
                 &mut Default::default(),
             )
         };
         Accel {
-            bvh,
+            wide: Wide::build(&tris, &boxes, params),
+            spheres,
             triangles: geometry.triangles.len(),
             pad,
+            reach: extent as f32,
         }
     }
 
-    fn prim(&self, id: usize) -> Prim {
-        let i = self.bvh.primitive_indices[id] as usize;
-        if i < self.triangles {
-            Prim::Triangle(i as u32)
-        } else {
-            Prim::Sphere((i - self.triangles) as u32)
-        }
+    /// The triangles' wide BVH, for single-precision queries.
+    pub fn triangles(&self) -> &Wide {
+        &self.wide
     }
 
-    fn f32_ray(ray: &Ray64, t_max: f64) -> Ray {
-        let t_max = if t_max.is_finite() {
-            (t_max as f32).next_up()
-        } else {
-            f32::INFINITY
+    /// The f32 ray of `ray` for the conservative traversal over
+    /// (`t_min`, `t_max`), widened by the slack of its f32 distances.
+    fn f32_ray(&self, ray: &Ray64, t_min: f64, t_max: f64) -> (Prep, f32) {
+        let dir = ray.dir.as_vec3();
+        let slack =
+            self.reach * (1.0 + 1.0 / dir.abs().max_element()) * (1.0 / (1u32 << 17) as f32);
+        let r = Ray32 {
+            origin: ray.origin.as_vec3().to_array(),
+            dir: dir.to_array(),
+            tmin: t_min as f32 - slack - (t_min.abs() as f32) * T_REL,
+            tmax: widen(t_max, slack),
         };
-        Ray::new(ray.origin.as_vec3a(), ray.dir.as_vec3a(), 0.0, t_max)
+        (Prep::new(&r).with_error(self.reach), slack)
     }
 
     /// The nearest hit with `t` in (`t_min`, `t_max`).
     pub fn closest(&self, g: &Geometry, ray: &Ray64, t_min: f64, t_max: f64) -> Option<Hit> {
-        if self.bvh.nodes.is_empty() {
-            return None;
-        }
         let mut best: Option<Hit> = None;
-        let mut hit = obvhs::ray::RayHit::none();
-        self.bvh
-            .ray_traverse(Self::f32_ray(ray, t_max), &mut hit, |_, id| {
+        if self.triangles > 0 {
+            let (p, slack) = self.f32_ray(ray, t_min, t_max);
+            self.wide.closest_with::<true>(&p, |id, _| {
                 let limit = best.map_or(t_max, |h| h.t);
-                let prim = self.prim(id);
-                let found = match prim {
-                    Prim::Triangle(i) => ray.triangle(&g.triangles[i as usize].p, t_min, limit),
-                    Prim::Sphere(i) => ray
-                        .sphere(&g.spheres[i as usize], t_min, limit)
-                        .map(|t| (t, [0.0; 3])),
-                };
-                match found {
-                    Some((t, bary)) => {
-                        best = Some(Hit { t, prim, bary });
-                        (t as f32).next_up()
-                    }
-                    None => f32::INFINITY,
-                }
+                let (t, bary) = ray.triangle(&g.triangles[id as usize].p, t_min, limit)?;
+                best = Some(Hit {
+                    t,
+                    prim: Prim::Triangle(id),
+                    bary,
+                });
+                Some(widen(t, slack))
             });
+        }
+        if !self.spheres.nodes.is_empty() {
+            let limit = best.map_or(t_max, |h| h.t);
+            let mut hit = obvhs::ray::RayHit::none();
+            self.spheres
+                .ray_traverse(sphere_ray(ray, limit), &mut hit, |_, id| {
+                    let limit = best.map_or(t_max, |h| h.t);
+                    let i = self.spheres.primitive_indices[id];
+                    match ray.sphere(&g.spheres[i as usize], t_min, limit) {
+                        Some(t) => {
+                            best = Some(Hit {
+                                t,
+                                prim: Prim::Sphere(i),
+                                bary: [0.0; 3],
+                            });
+                            (t as f32).next_up()
+                        }
+                        None => f32::INFINITY,
+                    }
+                });
+        }
         best
     }
 
@@ -238,26 +284,35 @@ impl Accel {
         t_max: f64,
         skip: Option<Prim>,
     ) -> bool {
-        if self.bvh.nodes.is_empty() {
+        if self.triangles > 0 {
+            let skip = match skip {
+                Some(Prim::Triangle(i)) => i,
+                _ => u32::MAX,
+            };
+            let (p, _) = self.f32_ray(ray, t_min, t_max);
+            let hit = self.wide.occluded_with::<true>(&p, |id, _| {
+                id != skip
+                    && ray
+                        .triangle(&g.triangles[id as usize].p, t_min, t_max)
+                        .is_some()
+            });
+            if hit {
+                return true;
+            }
+        }
+        if self.spheres.nodes.is_empty() {
             return false;
         }
         let miss = self
-            .bvh
-            .ray_traverse_miss(Self::f32_ray(ray, t_max), |_, id| {
-                let prim = self.prim(id);
-                if Some(prim) == skip {
+            .spheres
+            .ray_traverse_miss(sphere_ray(ray, t_max), |_, id| {
+                let i = self.spheres.primitive_indices[id];
+                if Some(Prim::Sphere(i)) == skip {
                     return f32::INFINITY;
                 }
-                let hit = match prim {
-                    Prim::Triangle(i) => ray
-                        .triangle(&g.triangles[i as usize].p, t_min, t_max)
-                        .is_some(),
-                    Prim::Sphere(i) => ray.sphere(&g.spheres[i as usize], t_min, t_max).is_some(),
-                };
-                if hit {
-                    f32::NEG_INFINITY
-                } else {
-                    f32::INFINITY
+                match ray.sphere(&g.spheres[i as usize], t_min, t_max) {
+                    Some(_) => f32::NEG_INFINITY,
+                    None => f32::INFINITY,
                 }
             });
         !miss
@@ -267,6 +322,28 @@ impl Accel {
     pub fn padding(&self) -> f32 {
         self.pad
     }
+}
+
+/// Relative slack of an f32 distance (a few roundings, with margin).
+const T_REL: f32 = 1.0 / (1u32 << 20) as f32;
+
+/// `t` as an f32 limit surely beyond the exact `t`.
+fn widen(t: f64, slack: f32) -> f32 {
+    if t.is_finite() {
+        (t as f32) + slack + (t.abs() as f32) * T_REL
+    } else {
+        f32::INFINITY
+    }
+}
+
+/// The f32 ray the sphere BVH is traversed with.
+fn sphere_ray(ray: &Ray64, t_max: f64) -> obvhs::ray::Ray {
+    let t_max = if t_max.is_finite() {
+        (t_max as f32).next_up()
+    } else {
+        f32::INFINITY
+    };
+    obvhs::ray::Ray::new(ray.origin.as_vec3a(), ray.dir.as_vec3a(), 0.0, t_max)
 }
 
 /// The self-intersection offset of Waechter and Binder ("A Fast and Robust

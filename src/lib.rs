@@ -10,6 +10,7 @@
 #![warn(missing_docs)]
 
 pub mod accel;
+pub mod bvhbench;
 pub mod camera;
 pub mod error;
 pub mod film;

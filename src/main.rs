@@ -27,6 +27,28 @@ struct Cli {
 enum Command {
     /// Ray-cast a scene into a float EXR (the reference) and a PNG.
     Render(RenderArgs),
+    /// Benchmark BVH traversal on a mesh (the workloads of BVH_BENCH.md).
+    BvhBench(BenchArgs),
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    /// The mesh (.obj; polygons are fan-triangulated).
+    mesh: PathBuf,
+    /// Print one JSON object per backend (an array when several), measured
+    /// on --threads threads.
+    #[arg(long)]
+    json: bool,
+    /// Threads of the multi-threaded figures (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// A backend (cwbvh, accel-f64, obvhs-cwbvh, bvh2, bvh-crate, embree)
+    /// or `all`.
+    #[arg(long, default_value = "all")]
+    backend: String,
+    /// Repetitions of each workload; the median counts.
+    #[arg(long, default_value_t = 3)]
+    reps: usize,
 }
 
 /// Output and threading options shared by the image-producing commands.
@@ -72,10 +94,12 @@ struct RenderArgs {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Render(args) => render(args),
+        Command::Render(args) => render(args).map(|()| true),
+        Command::BvhBench(args) => bvh_bench(args),
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(1),
         Err(e) => {
             eprintln!("phongref: error: {e}");
             ExitCode::from(2)
@@ -238,4 +262,40 @@ fn render(args: RenderArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// Runs the benchmark; false if the backends' hit counts disagree.
+fn bvh_bench(args: BenchArgs) -> Result<bool> {
+    use phongref::bvhbench;
+    let names = bvhbench::resolve(&args.backend)?;
+    let threads = match args.threads {
+        Some(0) => return Err(Error::Usage("--threads must be at least 1".into())),
+        Some(n) => n,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    let mesh = bvhbench::Mesh::load_obj(&args.mesh)?;
+    let single = !args.json && threads > 1;
+    let rows = bvhbench::run(&mesh, &names, threads, single, args.reps, |name| {
+        if !args.json {
+            eprintln!("phongref: bvh-bench: {name} ...");
+        }
+    })?;
+    let agree = bvhbench::check(&rows).iter().all(|&(_, ok)| ok);
+    if args.json {
+        let reports: Vec<_> = rows.iter().map(|r| r.report()).collect();
+        let value = if reports.len() == 1 {
+            serde_json::to_value(&reports[0])
+        } else {
+            serde_json::to_value(&reports)
+        };
+        println!("{}", value.map_err(|e| Error::Usage(e.to_string()))?);
+    } else {
+        print!("{}", bvhbench::table(&rows));
+    }
+    if !agree {
+        eprintln!(
+            "phongref: bvh-bench: hit counts disagree beyond the tolerances (1e-4, 1e-3, 1e-3)"
+        );
+    }
+    Ok(agree)
 }

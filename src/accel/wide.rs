@@ -1,0 +1,552 @@
+//! The single-precision traversal core: an 8-wide BVH with uncompressed
+//! f32 boxes and triangles stored in leaf order, four to a block, with the
+//! vertices laid out for a SIMD watertight test.
+//!
+//! The tree is built by obvhs (PLOC, reinsertion, SAH leaf collapse) and
+//! widened here by repeatedly opening the largest child, as Embree and
+//! Wald et al. ("Getting Rid of Packets", 2008) do. Traversal is the
+//! classic single-ray one of Embree's BVH8: all eight boxes at once, the
+//! hit children visited nearest first, stack entries culled by their entry
+//! distance. The kernels exist twice, AVX2+FMA (chosen at run time) and
+//! portable scalar code with the same arithmetic.
+
+use glam::Vec3;
+use obvhs::aabb::Aabb;
+use obvhs::bvh2::{builder::build_bvh2, Bvh2};
+use obvhs::ploc::{PlocSearchDistance, SortPrecision};
+use obvhs::BvhBuildParams;
+
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+mod scalar;
+
+/// A ray in single precision with its parameter range.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ray32 {
+    /// Origin.
+    pub origin: [f32; 3],
+    /// Direction (need not be unit; `t` is in its units).
+    pub dir: [f32; 3],
+    /// Smallest `t` accepted (exclusive).
+    pub tmin: f32,
+    /// Largest `t` accepted (exclusive).
+    pub tmax: f32,
+}
+
+/// An inner node: eight child boxes as planes (`min x, max x, min y, ...`,
+/// eight lanes each) and eight child references. Empty slots have inverted
+/// boxes, which no ray enters.
+#[repr(C, align(64))]
+#[derive(Clone, Copy, Debug)]
+pub struct Node8 {
+    /// `b[2 * axis + (0 for min, 1 for max)][child]`.
+    pub b: [[f32; 8]; 6],
+    /// Child references ([`leaf_ref`] or an index into `nodes`).
+    pub child: [u32; 8],
+}
+
+/// Four triangles: `v[vertex][axis][lane]`, and their primitive ids.
+/// Unused lanes repeat a real triangle of the block, so they can only
+/// report a hit that is already reported.
+#[repr(C, align(16))]
+#[derive(Clone, Copy, Debug)]
+pub struct Tri4 {
+    /// Vertex coordinates, structure of arrays.
+    pub v: [[[f32; 4]; 3]; 3],
+    /// Primitive ids (indices into the builder's input).
+    pub id: [u32; 4],
+}
+
+const LEAF: u32 = 1 << 31;
+const COUNT_SHIFT: u32 = 27;
+/// Most blocks one leaf can hold.
+pub const MAX_LEAF_BLOCKS: u32 = 16;
+
+/// The reference of a leaf of `count` blocks starting at block `first`.
+pub fn leaf_ref(first: u32, count: u32) -> u32 {
+    debug_assert!((1..=MAX_LEAF_BLOCKS).contains(&count) && first < (1 << COUNT_SHIFT));
+    LEAF | ((count - 1) << COUNT_SHIFT) | first
+}
+
+#[inline(always)]
+fn is_leaf(r: u32) -> bool {
+    r & LEAF != 0
+}
+
+#[inline(always)]
+fn leaf_range(r: u32) -> (usize, usize) {
+    let first = (r & ((1 << COUNT_SHIFT) - 1)) as usize;
+    let count = (((r >> COUNT_SHIFT) & 0xf) + 1) as usize;
+    (first, first + count)
+}
+
+/// Tuning of the build, chosen by measurement on the benchmark meshes.
+#[derive(Clone, Copy, Debug)]
+pub struct BuildParams {
+    /// obvhs' BVH2 parameters (PLOC, reinsertion, leaf collapse).
+    pub bvh2: BvhBuildParams,
+}
+
+impl Default for BuildParams {
+    fn default() -> Self {
+        BuildParams {
+            bvh2: BvhBuildParams {
+                pre_split: false,
+                ploc_search_distance: PlocSearchDistance::Medium,
+                search_depth_threshold: 3,
+                reinsertion_batch_ratio: 0.05,
+                post_collapse_reinsertion_batch_ratio_multiplier: 2.0,
+                sort_precision: SortPrecision::U64,
+                max_prims_per_leaf: 8,
+                collapse_traversal_cost: 3.0,
+            },
+        }
+    }
+}
+
+/// The wide BVH over triangles.
+#[derive(Clone, Debug, Default)]
+pub struct Wide {
+    /// Inner nodes; the root is `nodes[0]`.
+    pub nodes: Vec<Node8>,
+    /// Triangle blocks in leaf order.
+    pub blocks: Vec<Tri4>,
+}
+
+impl Wide {
+    /// Builds over `tris` (f32 vertices for the test) whose boxes are
+    /// `boxes` (which may be padded to contain the exact primitives).
+    pub fn build(tris: &[[Vec3; 3]], boxes: &[Aabb], params: &BuildParams) -> Wide {
+        if tris.is_empty() {
+            return Wide::default();
+        }
+        let bvh2 = build_bvh2(boxes, params.bvh2, &mut Default::default());
+        let mut w = Wide {
+            nodes: Vec::with_capacity(tris.len() / 8 + 1),
+            blocks: Vec::with_capacity(tris.len() / 3 + 1),
+        };
+        let root = &bvh2.nodes[0];
+        if root.is_leaf() {
+            // A single leaf: give it a node of its own.
+            w.nodes.push(empty_node());
+            let r = w.leaf(&bvh2, 0, tris);
+            set_child(&mut w.nodes[0], 0, root.aabb(), r);
+        } else {
+            w.inner(&bvh2, 0, tris);
+        }
+        w
+    }
+
+    /// Emits inner node `n` of `bvh2` and its subtree; returns its index.
+    fn inner(&mut self, bvh2: &Bvh2, n: usize, tris: &[[Vec3; 3]]) -> u32 {
+        let kids = widen(bvh2, n);
+        let index = self.nodes.len();
+        self.nodes.push(empty_node());
+        for (slot, &k) in kids.iter().enumerate() {
+            let node = &bvh2.nodes[k];
+            let r = if node.is_leaf() {
+                self.leaf(bvh2, k, tris)
+            } else {
+                self.inner(bvh2, k, tris)
+            };
+            set_child(&mut self.nodes[index], slot, node.aabb(), r);
+        }
+        index as u32
+    }
+
+    /// Emits the triangles of leaf `n` as blocks; returns its reference.
+    fn leaf(&mut self, bvh2: &Bvh2, n: usize, tris: &[[Vec3; 3]]) -> u32 {
+        let node = &bvh2.nodes[n];
+        let first = node.first_index as usize;
+        let ids = &bvh2.primitive_indices[first..first + node.prim_count as usize];
+        let start = self.blocks.len() as u32;
+        for chunk in ids.chunks(4) {
+            self.blocks.push(block(chunk, tris));
+        }
+        leaf_ref(start, self.blocks.len() as u32 - start)
+    }
+
+    /// Closest hit: `(t, primitive id)` with `t` in (`tmin`, `tmax`), by
+    /// the watertight f32 test.
+    pub fn closest(&self, ray: &Ray32) -> Option<(f32, u32)> {
+        self.closest_with::<false>(&Prep::new(ray), |_, t| Some(t))
+    }
+
+    /// True if any triangle lies along the ray within its range.
+    pub fn occluded(&self, ray: &Ray32) -> bool {
+        self.occluded_with::<false>(&Prep::new(ray), |_, _| true)
+    }
+
+    /// Closest-hit traversal where `accept(id, t)` decides each candidate
+    /// nearer than the current closest: `Some(t')` takes it (and makes `t'`
+    /// the new limit), `None` rejects it. With `CONSERVATIVE`, candidates
+    /// include every triangle within the error bound `p.delta`.
+    pub(crate) fn closest_with<const CONSERVATIVE: bool>(
+        &self,
+        p: &Prep,
+        accept: impl FnMut(u32, f32) -> Option<f32>,
+    ) -> Option<(f32, u32)> {
+        if self.nodes.is_empty() {
+            return None;
+        }
+        #[cfg(target_arch = "x86_64")]
+        if avx2::available() {
+            // SAFETY: the CPU has AVX2 and FMA (checked just above).
+            return unsafe { avx2::closest::<CONSERVATIVE>(self, p, accept) };
+        }
+        scalar::closest::<CONSERVATIVE>(self, p, accept)
+    }
+
+    /// Any-hit traversal: true at the first candidate `accept(id, t)` takes.
+    pub(crate) fn occluded_with<const CONSERVATIVE: bool>(
+        &self,
+        p: &Prep,
+        accept: impl FnMut(u32, f32) -> bool,
+    ) -> bool {
+        if self.nodes.is_empty() {
+            return false;
+        }
+        #[cfg(target_arch = "x86_64")]
+        if avx2::available() {
+            // SAFETY: as in `closest_with`.
+            return unsafe { avx2::occluded::<CONSERVATIVE>(self, p, accept) };
+        }
+        scalar::occluded::<CONSERVATIVE>(self, p, accept)
+    }
+
+    /// [`Wide::closest`] by the portable kernels, whatever the CPU (tests).
+    pub fn closest_scalar(&self, ray: &Ray32) -> Option<(f32, u32)> {
+        if self.nodes.is_empty() {
+            return None;
+        }
+        scalar::closest::<false>(self, &Prep::new(ray), |_, t| Some(t))
+    }
+
+    /// [`Wide::occluded`] by the portable kernels (tests).
+    pub fn occluded_scalar(&self, ray: &Ray32) -> bool {
+        !self.nodes.is_empty() && scalar::occluded::<false>(self, &Prep::new(ray), |_, _| true)
+    }
+}
+
+/// The BVH2 nodes that become the children of a wide node at `n`: start
+/// from its two children and open the one of largest area until there are
+/// eight or only leaves.
+fn widen(bvh2: &Bvh2, n: usize) -> Vec<usize> {
+    let first = bvh2.nodes[n].first_index as usize;
+    let mut kids = vec![first, first + 1];
+    while kids.len() < 8 {
+        let open = kids
+            .iter()
+            .enumerate()
+            .filter(|(_, &k)| !bvh2.nodes[k].is_leaf())
+            .max_by(|a, b| {
+                let area = |k: usize| bvh2.nodes[k].aabb().half_area();
+                area(*a.1).total_cmp(&area(*b.1))
+            })
+            .map(|(i, _)| i);
+        let Some(i) = open else { break };
+        let k = kids.swap_remove(i);
+        let c = bvh2.nodes[k].first_index as usize;
+        kids.extend([c, c + 1]);
+    }
+    kids
+}
+
+fn empty_node() -> Node8 {
+    let mut b = [[0.0; 8]; 6];
+    for axis in 0..3 {
+        b[2 * axis] = [f32::INFINITY; 8];
+        b[2 * axis + 1] = [f32::NEG_INFINITY; 8];
+    }
+    Node8 { b, child: [0; 8] }
+}
+
+fn set_child(node: &mut Node8, slot: usize, aabb: &Aabb, r: u32) {
+    for axis in 0..3 {
+        node.b[2 * axis][slot] = aabb.min[axis];
+        node.b[2 * axis + 1][slot] = aabb.max[axis];
+    }
+    node.child[slot] = r;
+}
+
+fn block(ids: &[u32], tris: &[[Vec3; 3]]) -> Tri4 {
+    let mut b = Tri4 {
+        v: [[[0.0; 4]; 3]; 3],
+        id: [0; 4],
+    };
+    for lane in 0..4 {
+        let id = ids[lane.min(ids.len() - 1)];
+        let t = &tris[id as usize];
+        for (vertex, p) in t.iter().enumerate() {
+            for axis in 0..3 {
+                b.v[vertex][axis][lane] = p[axis];
+            }
+        }
+        b.id[lane] = id;
+    }
+    b
+}
+
+/// What a ray needs for the box and triangle tests, computed once.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Prep {
+    /// Reciprocal direction (zero components replaced by tiny ones).
+    pub rdir: [f32; 3],
+    /// `origin * rdir`, for the fused box test `b * rdir - origin * rdir`.
+    pub org_rdir: [f32; 3],
+    /// Plane index of the near and far side on each axis.
+    pub near: [usize; 3],
+    /// See `near`.
+    pub far: [usize; 3],
+    /// The axis permutation of the watertight test: x, y, then the
+    /// dominant axis z.
+    pub k: [usize; 3],
+    /// Shear constants `(dx/dz, dy/dz, 1/dz)` in permuted axes.
+    pub shear: [f32; 3],
+    /// Origin.
+    pub org: [f32; 3],
+    /// Range.
+    pub tmin: f32,
+    /// See `tmin`.
+    pub tmax: f32,
+    /// For the conservative test: a bound on the error of each permuted,
+    /// sheared vertex coordinate (see [`Prep::with_error`]).
+    pub delta: f32,
+}
+
+impl Prep {
+    pub fn new(r: &Ray32) -> Prep {
+        const TINY: f32 = 1e-18;
+        let d = r.dir;
+        let safe = |x: f32| {
+            if x.abs() < TINY {
+                if x >= 0.0 {
+                    TINY
+                } else {
+                    -TINY
+                }
+            } else {
+                x
+            }
+        };
+        let rdir = d.map(|x| 1.0 / safe(x));
+        let org_rdir = std::array::from_fn(|a| r.origin[a] * rdir[a]);
+        let near = std::array::from_fn(|a| 2 * a + (rdir[a] < 0.0) as usize);
+        let far = near.map(|p| p ^ 1);
+        let a = d.map(f32::abs);
+        let kz = if a[0] > a[1] && a[0] > a[2] {
+            0
+        } else if a[1] > a[2] {
+            1
+        } else {
+            2
+        };
+        let mut kx = (kz + 1) % 3;
+        let mut ky = (kx + 1) % 3;
+        if d[kz] < 0.0 {
+            std::mem::swap(&mut kx, &mut ky);
+        }
+        let shear = [d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]];
+        Prep {
+            rdir,
+            org_rdir,
+            near,
+            far,
+            k: [kx, ky, kz],
+            shear,
+            org: r.origin,
+            tmin: r.tmin,
+            tmax: r.tmax,
+            delta: 0.0,
+        }
+    }
+
+    /// Sets the error bound of the conservative test for a ray whose
+    /// origin, and the vertices, were rounded from f64 coordinates of
+    /// magnitude at most `reach`: a few roundings of that size on each
+    /// translated, sheared coordinate, with slack.
+    pub fn with_error(mut self, reach: f32) -> Prep {
+        let s = 1.0 + self.shear[0].abs() + self.shear[1].abs();
+        self.delta = reach * s * (1.0 / (1u32 << 20) as f32);
+        self
+    }
+}
+
+/// Relative rounding bound of the products in the edge functions, with
+/// slack (three roundings of 2^-24).
+pub(crate) const EDGE_REL: f32 = 1.0 / (1u32 << 21) as f32;
+
+/// Traversal stack depth: a wide BVH over 2^32 triangles is far shallower.
+pub(crate) const STACK: usize = 64;
+
+/// The single-ray traversal, generic over the kernels so that the AVX2 and
+/// scalar versions share it (and inline it into their own entry points).
+pub(crate) trait Kernels {
+    /// Hit mask of the eight children of `n` within (`tmin`, `tmax`), and
+    /// their entry distances.
+    ///
+    /// # Safety
+    /// The CPU must have the kernels' target features.
+    unsafe fn node(n: &Node8, p: &Prep, tmax: f32) -> (u32, [f32; 8]);
+    /// Hit mask and distances of the four triangles of `b` in (`tmin`, `tmax`).
+    /// With `CONSERVATIVE`, also every triangle the exact ray might hit:
+    /// edge functions within their error bound of zero, and projected
+    /// areas within theirs, count as inside.
+    ///
+    /// # Safety
+    /// As for `node`.
+    unsafe fn tri4<const CONSERVATIVE: bool>(b: &Tri4, p: &Prep, tmax: f32) -> (u32, [f32; 4]);
+}
+
+/// # Safety
+/// The CPU must have `K`'s target features.
+#[inline(always)]
+pub(crate) unsafe fn closest_impl<K: Kernels, const C: bool>(
+    w: &Wide,
+    p: &Prep,
+    mut accept: impl FnMut(u32, f32) -> Option<f32>,
+) -> Option<(f32, u32)> {
+    let p = *p;
+    let mut tmax = p.tmax;
+    let mut best = u32::MAX;
+    let mut stack = [(0u32, 0f32); STACK];
+    let mut sp = 0usize;
+    let mut cur = 0u32;
+    loop {
+        if !is_leaf(cur) {
+            let node = &w.nodes[cur as usize];
+            let (mut mask, dist) = K::node(node, &p, tmax);
+            if mask != 0 {
+                let i = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                if mask == 0 {
+                    cur = node.child[i];
+                    continue;
+                }
+                let j = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                let (c0, d0, c1, d1) = (node.child[i], dist[i], node.child[j], dist[j]);
+                if mask == 0 {
+                    // Two: visit the nearer, keep the farther.
+                    if d0 <= d1 {
+                        stack[sp] = (c1, d1);
+                        cur = c0;
+                    } else {
+                        stack[sp] = (c0, d0);
+                        cur = c1;
+                    }
+                    sp += 1;
+                    continue;
+                }
+                // Three or more: push all, sort them far to near, take the nearest.
+                let base = sp;
+                stack[sp] = (c0, d0);
+                stack[sp + 1] = (c1, d1);
+                sp += 2;
+                while mask != 0 {
+                    let k = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    stack[sp] = (node.child[k], dist[k]);
+                    sp += 1;
+                }
+                sort_far_to_near(&mut stack[base..sp]);
+                sp -= 1;
+                cur = stack[sp].0;
+                continue;
+            }
+        } else {
+            let (a, b) = leaf_range(cur);
+            for (bi, blk) in w.blocks[a..b].iter().enumerate() {
+                let (mut mask, t) = K::tri4::<C>(blk, &p, tmax);
+                while mask != 0 {
+                    let lane = mask.trailing_zeros();
+                    mask &= mask - 1;
+                    let tl = t[lane as usize];
+                    if tl < tmax {
+                        if let Some(t) = accept(blk.id[lane as usize], tl) {
+                            tmax = t;
+                            best = ((a + bi) as u32) << 2 | lane;
+                        }
+                    }
+                }
+            }
+        }
+        // Pop the next entry still nearer than the closest hit so far.
+        loop {
+            if sp == 0 {
+                return (best != u32::MAX)
+                    .then(|| (tmax, w.blocks[(best >> 2) as usize].id[(best & 3) as usize]));
+            }
+            sp -= 1;
+            if stack[sp].1 < tmax {
+                cur = stack[sp].0;
+                break;
+            }
+        }
+    }
+}
+
+/// # Safety
+/// As for [`closest_impl`].
+#[inline(always)]
+pub(crate) unsafe fn occluded_impl<K: Kernels, const C: bool>(
+    w: &Wide,
+    p: &Prep,
+    mut accept: impl FnMut(u32, f32) -> bool,
+) -> bool {
+    let p = *p;
+    let tmax = p.tmax;
+    let mut stack = [0u32; STACK];
+    let mut sp = 0usize;
+    let mut cur = 0u32;
+    loop {
+        if !is_leaf(cur) {
+            let node = &w.nodes[cur as usize];
+            let (mut mask, _) = K::node(node, &p, tmax);
+            if mask != 0 {
+                // Any order will do for any hit: no sorting.
+                let i = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                while mask != 0 {
+                    let k = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    stack[sp] = node.child[k];
+                    sp += 1;
+                }
+                cur = node.child[i];
+                continue;
+            }
+        } else {
+            let (a, b) = leaf_range(cur);
+            for blk in &w.blocks[a..b] {
+                let (mut mask, t) = K::tri4::<C>(blk, &p, tmax);
+                while mask != 0 {
+                    let lane = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    if accept(blk.id[lane], t[lane]) {
+                        return true;
+                    }
+                }
+            }
+        }
+        if sp == 0 {
+            return false;
+        }
+        sp -= 1;
+        cur = stack[sp];
+    }
+}
+
+/// Insertion sort, largest distance first (so the nearest is popped first).
+#[inline(always)]
+fn sort_far_to_near(s: &mut [(u32, f32)]) {
+    for i in 1..s.len() {
+        let x = s[i];
+        let mut j = i;
+        while j > 0 && s[j - 1].1 < x.1 {
+            s[j] = s[j - 1];
+            j -= 1;
+        }
+        s[j] = x;
+    }
+}

@@ -1,0 +1,290 @@
+//! The backends that need no system library: the renderer's accelerator,
+//! obvhs used plainly (its BVHs and its own triangle test), and the `bvh`
+//! crate.
+
+use glam::{DVec3, Vec3, Vec3A};
+use obvhs::bvh2::{builder::build_bvh2_from_tris, Bvh2};
+use obvhs::cwbvh::{builder::build_cwbvh_from_tris, CwBvh};
+use obvhs::ray::{Ray, RayHit};
+use obvhs::triangle::Triangle as OTri;
+use obvhs::BvhBuildParams;
+
+use super::{Backend, Mesh};
+use crate::accel::{Accel, Ray32, Ray64};
+use crate::geometry::{Geometry, Triangle};
+
+/// The renderer's [`Accel`]: its wide BVH and f32 watertight test
+/// (`exact = false`), or its full f64-exact queries (`exact = true`).
+pub struct Renderer {
+    accel: Accel,
+    geometry: Geometry,
+    exact: bool,
+}
+
+impl Renderer {
+    /// Builds the renderer's accelerator over `mesh` for rays from within
+    /// `reach` of the origin, as a render would (the geometry conversion
+    /// is the scene's and is not timed by the caller either way).
+    pub fn build(mesh: &Mesh, reach: f32, exact: bool) -> Renderer {
+        let geometry = geometry(mesh);
+        Renderer {
+            accel: Accel::build(&geometry, reach as f64),
+            geometry,
+            exact,
+        }
+    }
+}
+
+fn ray64(r: &Ray32) -> Ray64 {
+    Ray64::new(
+        Vec3::from(r.origin).as_dvec3(),
+        Vec3::from(r.dir).as_dvec3(),
+    )
+}
+
+/// The mesh as renderer geometry (exact: f32 widens to f64).
+pub fn geometry(mesh: &Mesh) -> Geometry {
+    let triangles = (0..mesh.len())
+        .map(|i| {
+            let p = mesh.triangle(i).map(|v| v.as_dvec3());
+            Triangle {
+                p,
+                n: [DVec3::ZERO; 3],
+                material: 0,
+            }
+        })
+        .collect();
+    Geometry {
+        triangles,
+        spheres: vec![],
+    }
+}
+
+impl Backend for Renderer {
+    fn closest(&self, rays: &[Ray32], t: &mut [f32]) {
+        let (w, g) = (self.accel.triangles(), &self.geometry);
+        for (r, t) in rays.iter().zip(t) {
+            *t = if self.exact {
+                let hit = self
+                    .accel
+                    .closest(g, &ray64(r), r.tmin as f64, r.tmax as f64);
+                hit.map_or(f32::INFINITY, |h| h.t as f32)
+            } else {
+                w.closest(r).map_or(f32::INFINITY, |h| h.0)
+            };
+        }
+    }
+    fn occluded(&self, rays: &[Ray32], hit: &mut [bool]) {
+        let (w, g) = (self.accel.triangles(), &self.geometry);
+        for (r, h) in rays.iter().zip(hit) {
+            *h = if self.exact {
+                self.accel
+                    .occluded(g, &ray64(r), r.tmin as f64, r.tmax as f64, None)
+            } else {
+                w.occluded(r)
+            };
+        }
+    }
+}
+
+fn obvhs_tris(mesh: &Mesh) -> Vec<OTri> {
+    (0..mesh.len())
+        .map(|i| {
+            let [v0, v1, v2] = mesh.triangle(i).map(Vec3A::from);
+            OTri { v0, v1, v2 }
+        })
+        .collect()
+}
+
+fn obvhs_ray(r: &Ray32) -> Ray {
+    Ray::new(r.origin.into(), r.dir.into(), r.tmin, r.tmax)
+}
+
+/// obvhs' CWBVH with its own triangle test: the plain use of the library.
+pub struct ObvhsCw {
+    bvh: CwBvh,
+    tris: Vec<OTri>,
+}
+
+impl ObvhsCw {
+    /// Builds with obvhs' medium preset.
+    pub fn build(mesh: &Mesh) -> ObvhsCw {
+        let tris = obvhs_tris(mesh);
+        let bvh = build_cwbvh_from_tris(
+            &tris,
+            BvhBuildParams::medium_build(),
+            &mut Default::default(),
+        );
+        ObvhsCw { bvh, tris }
+    }
+    fn tri(&self, id: usize) -> &OTri {
+        &self.tris[self.bvh.primitive_indices[id] as usize]
+    }
+}
+
+impl Backend for ObvhsCw {
+    fn closest(&self, rays: &[Ray32], t: &mut [f32]) {
+        for (r, t) in rays.iter().zip(t) {
+            let mut hit = RayHit::none();
+            self.bvh.ray_traverse(obvhs_ray(r), &mut hit, |ray, id| {
+                self.tri(id).intersect(ray)
+            });
+            *t = hit.t;
+        }
+    }
+    fn occluded(&self, rays: &[Ray32], hit: &mut [bool]) {
+        for (r, h) in rays.iter().zip(hit) {
+            *h = !self
+                .bvh
+                .ray_traverse_miss(obvhs_ray(r), |ray, id| self.tri(id).intersect(ray));
+        }
+    }
+}
+
+/// obvhs' binary BVH with its own triangle test.
+pub struct ObvhsBvh2 {
+    bvh: Bvh2,
+    tris: Vec<OTri>,
+}
+
+impl ObvhsBvh2 {
+    /// Builds with obvhs' medium preset.
+    pub fn build(mesh: &Mesh) -> ObvhsBvh2 {
+        let tris = obvhs_tris(mesh);
+        let bvh = build_bvh2_from_tris(
+            &tris,
+            BvhBuildParams::medium_build(),
+            &mut Default::default(),
+        );
+        ObvhsBvh2 { bvh, tris }
+    }
+    fn tri(&self, id: usize) -> &OTri {
+        &self.tris[self.bvh.primitive_indices[id] as usize]
+    }
+}
+
+impl Backend for ObvhsBvh2 {
+    fn closest(&self, rays: &[Ray32], t: &mut [f32]) {
+        for (r, t) in rays.iter().zip(t) {
+            let mut hit = RayHit::none();
+            self.bvh.ray_traverse(obvhs_ray(r), &mut hit, |ray, id| {
+                self.tri(id).intersect(ray)
+            });
+            *t = hit.t;
+        }
+    }
+    fn occluded(&self, rays: &[Ray32], hit: &mut [bool]) {
+        for (r, h) in rays.iter().zip(hit) {
+            *h = !self
+                .bvh
+                .ray_traverse_miss(obvhs_ray(r), |ray, id| self.tri(id).intersect(ray));
+        }
+    }
+}
+
+/// A triangle as the `bvh` crate wants it: bounded, with its node index.
+struct CrateTri {
+    v: [nalgebra::Point3<f32>; 3],
+    node: usize,
+}
+
+impl bvh::aabb::Bounded<f32, 3> for CrateTri {
+    fn aabb(&self) -> bvh::aabb::Aabb<f32, 3> {
+        let mut b = bvh::aabb::Aabb::with_bounds(self.v[0], self.v[0]);
+        b.grow_mut(&self.v[1]);
+        b.grow_mut(&self.v[2]);
+        b
+    }
+}
+
+impl bvh::bounding_hierarchy::BHShape<f32, 3> for CrateTri {
+    fn set_bh_node_index(&mut self, index: usize) {
+        self.node = index;
+    }
+    fn bh_node_index(&self) -> usize {
+        self.node
+    }
+}
+
+/// The `bvh` crate: its parallel SAH build, its nearest-first iterator,
+/// and a two-sided Moller-Trumbore test (its own culls back faces).
+pub struct BvhCrate {
+    bvh: bvh::bvh::Bvh<f32, 3>,
+    tris: Vec<CrateTri>,
+}
+
+impl BvhCrate {
+    /// Builds on the current rayon pool.
+    pub fn build(mesh: &Mesh) -> BvhCrate {
+        let mut tris: Vec<CrateTri> = (0..mesh.len())
+            .map(|i| CrateTri {
+                v: mesh
+                    .triangle(i)
+                    .map(|p| nalgebra::Point3::new(p.x, p.y, p.z)),
+                node: 0,
+            })
+            .collect();
+        use bvh::bounding_hierarchy::BoundingHierarchy;
+        let bvh = bvh::bvh::Bvh::build_par(&mut tris);
+        BvhCrate { bvh, tris }
+    }
+
+    fn trace(&self, r: &Ray32, any: bool) -> f32 {
+        use bvh::aabb::Bounded;
+        let o = nalgebra::Point3::from(r.origin);
+        let d = nalgebra::Vector3::from(r.dir);
+        let ray = bvh::ray::Ray::new(o, d);
+        let mut best = r.tmax;
+        let mut found = f32::INFINITY;
+        for tri in self.bvh.nearest_traverse_iterator(&ray, &self.tris) {
+            // Candidates come nearest box first: past `best`, none is closer.
+            match ray.intersection_slice_for_aabb(&tri.aabb()) {
+                Some((entry, _)) if entry <= best => {}
+                _ => continue,
+            }
+            let t = moller(&tri.v, r);
+            if t >= r.tmin && t <= best {
+                best = t;
+                found = t;
+                if any {
+                    break;
+                }
+            }
+        }
+        found
+    }
+}
+
+/// Two-sided Moller-Trumbore in f32: the distance, or infinity.
+fn moller(v: &[nalgebra::Point3<f32>; 3], r: &Ray32) -> f32 {
+    let e1 = v[1] - v[0];
+    let e2 = v[2] - v[0];
+    let d = nalgebra::Vector3::from(r.dir);
+    let p = d.cross(&e2);
+    let det = e1.dot(&p);
+    if det == 0.0 {
+        return f32::INFINITY;
+    }
+    let inv = 1.0 / det;
+    let s = nalgebra::Point3::from(r.origin) - v[0];
+    let u = s.dot(&p) * inv;
+    let q = s.cross(&e1);
+    let w = d.dot(&q) * inv;
+    if u < 0.0 || w < 0.0 || u + w > 1.0 {
+        return f32::INFINITY;
+    }
+    e2.dot(&q) * inv
+}
+
+impl Backend for BvhCrate {
+    fn closest(&self, rays: &[Ray32], t: &mut [f32]) {
+        for (r, t) in rays.iter().zip(t) {
+            *t = self.trace(r, false);
+        }
+    }
+    fn occluded(&self, rays: &[Ray32], hit: &mut [bool]) {
+        for (r, h) in rays.iter().zip(hit) {
+            *h = self.trace(r, true).is_finite();
+        }
+    }
+}
