@@ -12,13 +12,16 @@
 
 use glam::Vec3;
 use obvhs::aabb::Aabb;
-use obvhs::bvh2::{builder::build_bvh2, Bvh2};
+use obvhs::bvh2::builder::build_bvh2;
 use obvhs::ploc::{PlocSearchDistance, SortPrecision};
 use obvhs::BvhBuildParams;
 
 #[cfg(target_arch = "x86_64")]
 mod avx2;
+mod collapse;
 mod scalar;
+
+pub use collapse::Costs;
 
 /// A ray in single precision with its parameter range.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -83,8 +86,11 @@ fn leaf_range(r: u32) -> (usize, usize) {
 /// Tuning of the build, chosen by measurement on the benchmark meshes.
 #[derive(Clone, Copy, Debug)]
 pub struct BuildParams {
-    /// obvhs' BVH2 parameters (PLOC, reinsertion, leaf collapse).
+    /// obvhs' BVH2 parameters (PLOC, reinsertion; its leaf collapse is
+    /// not used: leaves come from [`Costs`]).
     pub bvh2: BvhBuildParams,
+    /// The SAH costs of the collapse to eight-wide nodes.
+    pub costs: Costs,
 }
 
 impl Default for BuildParams {
@@ -97,8 +103,12 @@ impl Default for BuildParams {
                 reinsertion_batch_ratio: 0.05,
                 post_collapse_reinsertion_batch_ratio_multiplier: 2.0,
                 sort_precision: SortPrecision::U64,
-                max_prims_per_leaf: 8,
+                max_prims_per_leaf: 1,
                 collapse_traversal_cost: 3.0,
+            },
+            costs: Costs {
+                block: 0.7,
+                max_leaf: 8,
             },
         }
     }
@@ -121,49 +131,11 @@ impl Wide {
             return Wide::default();
         }
         let bvh2 = build_bvh2(boxes, params.bvh2, &mut Default::default());
-        let mut w = Wide {
-            nodes: Vec::with_capacity(tris.len() / 8 + 1),
-            blocks: Vec::with_capacity(tris.len() / 3 + 1),
-        };
-        let root = &bvh2.nodes[0];
-        if root.is_leaf() {
-            // A single leaf: give it a node of its own.
-            w.nodes.push(empty_node());
-            let r = w.leaf(&bvh2, 0, tris);
-            set_child(&mut w.nodes[0], 0, root.aabb(), r);
-        } else {
-            w.inner(&bvh2, 0, tris);
+        let w = collapse::collapse(&bvh2, tris, params.costs);
+        Wide {
+            nodes: rehouse(w.nodes),
+            blocks: rehouse(w.blocks),
         }
-        w
-    }
-
-    /// Emits inner node `n` of `bvh2` and its subtree; returns its index.
-    fn inner(&mut self, bvh2: &Bvh2, n: usize, tris: &[[Vec3; 3]]) -> u32 {
-        let kids = widen(bvh2, n);
-        let index = self.nodes.len();
-        self.nodes.push(empty_node());
-        for (slot, &k) in kids.iter().enumerate() {
-            let node = &bvh2.nodes[k];
-            let r = if node.is_leaf() {
-                self.leaf(bvh2, k, tris)
-            } else {
-                self.inner(bvh2, k, tris)
-            };
-            set_child(&mut self.nodes[index], slot, node.aabb(), r);
-        }
-        index as u32
-    }
-
-    /// Emits the triangles of leaf `n` as blocks; returns its reference.
-    fn leaf(&mut self, bvh2: &Bvh2, n: usize, tris: &[[Vec3; 3]]) -> u32 {
-        let node = &bvh2.nodes[n];
-        let first = node.first_index as usize;
-        let ids = &bvh2.primitive_indices[first..first + node.prim_count as usize];
-        let start = self.blocks.len() as u32;
-        for chunk in ids.chunks(4) {
-            self.blocks.push(block(chunk, tris));
-        }
-        leaf_ref(start, self.blocks.len() as u32 - start)
     }
 
     /// Closest hit: `(t, primitive id)` with `t` in (`tmin`, `tmax`), by
@@ -226,30 +198,6 @@ impl Wide {
     pub fn occluded_scalar(&self, ray: &Ray32) -> bool {
         !self.nodes.is_empty() && scalar::occluded::<false>(self, &Prep::new(ray), |_, _| true)
     }
-}
-
-/// The BVH2 nodes that become the children of a wide node at `n`: start
-/// from its two children and open the one of largest area until there are
-/// eight or only leaves.
-fn widen(bvh2: &Bvh2, n: usize) -> Vec<usize> {
-    let first = bvh2.nodes[n].first_index as usize;
-    let mut kids = vec![first, first + 1];
-    while kids.len() < 8 {
-        let open = kids
-            .iter()
-            .enumerate()
-            .filter(|(_, &k)| !bvh2.nodes[k].is_leaf())
-            .max_by(|a, b| {
-                let area = |k: usize| bvh2.nodes[k].aabb().half_area();
-                area(*a.1).total_cmp(&area(*b.1))
-            })
-            .map(|(i, _)| i);
-        let Some(i) = open else { break };
-        let k = kids.swap_remove(i);
-        let c = bvh2.nodes[k].first_index as usize;
-        kids.extend([c, c + 1]);
-    }
-    kids
 }
 
 fn empty_node() -> Node8 {
@@ -396,6 +344,9 @@ pub(crate) trait Kernels {
     /// # Safety
     /// As for `node`.
     unsafe fn tri4<const CONSERVATIVE: bool>(b: &Tri4, p: &Prep, tmax: f32) -> (u32, [f32; 4]);
+    /// Starts loading child `r` (a node or a leaf's first block) into cache.
+    #[inline(always)]
+    fn prefetch(_w: &Wide, _r: u32) {}
 }
 
 /// # Safety
@@ -428,6 +379,8 @@ pub(crate) unsafe fn closest_impl<K: Kernels, const C: bool>(
                 let (c0, d0, c1, d1) = (node.child[i], dist[i], node.child[j], dist[j]);
                 if mask == 0 {
                     // Two: visit the nearer, keep the farther.
+                    K::prefetch(w, c0);
+                    K::prefetch(w, c1);
                     if d0 <= d1 {
                         stack[sp] = (c1, d1);
                         cur = c0;
@@ -440,12 +393,15 @@ pub(crate) unsafe fn closest_impl<K: Kernels, const C: bool>(
                 }
                 // Three or more: push all, sort them far to near, take the nearest.
                 let base = sp;
+                K::prefetch(w, c0);
+                K::prefetch(w, c1);
                 stack[sp] = (c0, d0);
                 stack[sp + 1] = (c1, d1);
                 sp += 2;
                 while mask != 0 {
                     let k = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
+                    K::prefetch(w, node.child[k]);
                     stack[sp] = (node.child[k], dist[k]);
                     sp += 1;
                 }
@@ -510,6 +466,7 @@ pub(crate) unsafe fn occluded_impl<K: Kernels, const C: bool>(
                 while mask != 0 {
                     let k = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
+                    K::prefetch(w, node.child[k]);
                     stack[sp] = node.child[k];
                     sp += 1;
                 }
@@ -549,4 +506,33 @@ fn sort_far_to_near(s: &mut [(u32, f32)]) {
         }
         s[j] = x;
     }
+}
+
+/// Moves `v` into memory backed by huge pages where the OS offers them on
+/// request (Linux transparent huge pages in `madvise` mode): incoherent
+/// rays touch nodes and blocks all over tens of megabytes, and with 4 KiB
+/// pages nearly every access would also miss the TLB.
+fn rehouse<T: Copy>(v: Vec<T>) -> Vec<T> {
+    const HUGE: usize = 2 << 20;
+    let bytes = std::mem::size_of_val(v.as_slice());
+    if bytes < 2 * HUGE {
+        return v;
+    }
+    let mut out: Vec<T> = Vec::with_capacity(v.len());
+    #[cfg(target_os = "linux")]
+    {
+        // The aligned interior of the fresh, untouched allocation; the
+        // advice only changes how its pages are backed.
+        let start = out.as_ptr() as usize;
+        let lo = start.next_multiple_of(HUGE);
+        let hi = (start + bytes) / HUGE * HUGE;
+        if hi > lo {
+            // SAFETY: the range lies within our own allocation.
+            unsafe {
+                libc::madvise(lo as *mut libc::c_void, hi - lo, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+    out.extend_from_slice(&v);
+    out
 }

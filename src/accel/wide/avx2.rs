@@ -14,6 +14,22 @@ pub(super) fn available() -> bool {
 pub(super) struct Avx2;
 
 impl Kernels for Avx2 {
+    #[inline(always)]
+    fn prefetch(w: &Wide, r: u32) {
+        let p = if super::is_leaf(r) {
+            let (first, _) = super::leaf_range(r);
+            w.blocks.as_ptr().wrapping_add(first) as *const i8
+        } else {
+            w.nodes.as_ptr().wrapping_add(r as usize) as *const i8
+        };
+        // SAFETY: prefetching is a hint; it never faults.
+        unsafe {
+            for line in 0..4 {
+                _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(64 * line));
+            }
+        }
+    }
+
     #[inline]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn node(n: &Node8, p: &Prep, tmax: f32) -> (u32, [f32; 8]) {
