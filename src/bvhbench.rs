@@ -21,6 +21,8 @@ use crate::error::{Error, Result};
 mod embree;
 mod peers;
 
+pub use peers::geometry;
+
 /// A triangle mesh in single precision, as the benchmark traces it.
 #[derive(Clone, Debug, Default)]
 pub struct Mesh {
@@ -639,4 +641,41 @@ pub fn table(rows: &[Row]) -> String {
         }
     }
     s
+}
+
+/// A closed unit icosphere of `20 * 4^levels` triangles (shared vertices):
+/// the procedural mesh of the tests and benches.
+pub fn icosphere(levels: u32) -> Mesh {
+    let m = crate::scene::shapes::sphere(
+        glam::DVec3::ZERO,
+        1.0,
+        crate::scene::Tessellation::Ico {
+            subdivisions: levels,
+        },
+    );
+    Mesh::from_trimesh(&m)
+}
+
+/// An `n` x `n` grid of quads (two triangles each) over [-1, 1]^2 in the
+/// xz plane, heights jittered by a fixed LCG: a terrain-like open mesh.
+pub fn noisy_grid(n: u32) -> Mesh {
+    let mut g = Lcg(12345);
+    let mut positions = Vec::with_capacity(((n + 1) * (n + 1)) as usize);
+    for j in 0..=n {
+        for i in 0..=n {
+            let x = 2.0 * i as f32 / n as f32 - 1.0;
+            let z = 2.0 * j as f32 / n as f32 - 1.0;
+            let y = 0.2 * (3.0 * x).sin() * (2.0 * z).cos() + 0.02 * g.next_f32();
+            positions.push([x, y, z]);
+        }
+    }
+    let at = |i: u32, j: u32| j * (n + 1) + i;
+    let mut indices = Vec::with_capacity(2 * (n * n) as usize);
+    for j in 0..n {
+        for i in 0..n {
+            indices.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
+            indices.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+        }
+    }
+    Mesh { positions, indices }
 }
