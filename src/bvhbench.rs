@@ -259,6 +259,20 @@ pub trait Backend: Send + Sync {
     fn closest(&self, rays: &[Ray32], t: &mut [f32]);
     /// Any hit: whether anything lies along each ray within its range.
     fn occluded(&self, rays: &[Ray32], hit: &mut [bool]);
+    /// A whole workload on the current rayon pool: by default in chunks
+    /// of [`CHUNK`] rays, in order. A backend may trace them in any order
+    /// it likes; that is part of what is measured.
+    fn closest_all(&self, rays: &[Ray32], t: &mut [f32]) {
+        rays.par_chunks(CHUNK)
+            .zip(t.par_chunks_mut(CHUNK))
+            .for_each(|(r, t)| self.closest(r, t));
+    }
+    /// [`Backend::closest_all`] for any hits.
+    fn occluded_all(&self, rays: &[Ray32], hit: &mut [bool]) {
+        rays.par_chunks(CHUNK)
+            .zip(hit.par_chunks_mut(CHUNK))
+            .for_each(|(r, h)| self.occluded(r, h));
+    }
 }
 
 /// Backend names, in the order `all` runs them.
@@ -340,25 +354,21 @@ pub struct Report {
 
 /// Rays per work item: large enough to make scheduling free, small enough
 /// to balance two threads.
-const CHUNK: usize = 4096;
+pub const CHUNK: usize = 4096;
 
 /// Traces `rays` for closest hits on the current pool; returns distances
 /// and seconds.
 fn time_closest(b: &dyn Backend, rays: &[Ray32]) -> (Vec<f32>, f64) {
     let mut t = vec![f32::INFINITY; rays.len()];
     let start = Instant::now();
-    rays.par_chunks(CHUNK)
-        .zip(t.par_chunks_mut(CHUNK))
-        .for_each(|(r, t)| b.closest(r, t));
+    b.closest_all(rays, &mut t);
     (t, start.elapsed().as_secs_f64())
 }
 
 fn time_occluded(b: &dyn Backend, rays: &[Ray32]) -> (Vec<bool>, f64) {
     let mut hit = vec![false; rays.len()];
     let start = Instant::now();
-    rays.par_chunks(CHUNK)
-        .zip(hit.par_chunks_mut(CHUNK))
-        .for_each(|(r, h)| b.occluded(r, h));
+    b.occluded_all(rays, &mut hit);
     (hit, start.elapsed().as_secs_f64())
 }
 

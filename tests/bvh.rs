@@ -317,3 +317,22 @@ fn json_has_exactly_the_keys_of_the_definition() {
     assert_eq!(v["triangles"], 128);
     assert_eq!(v["backend"], "cwbvh");
 }
+
+#[test]
+fn stream_traversal_equals_one_ray_at_a_time() {
+    let mesh = bvhbench::noisy_grid(30);
+    let accel = Accel::build(&bvhbench::geometry(&mesh), 4.0);
+    let wide = accel.triangles();
+    let w = bvhbench::Workloads::new(&mesh);
+    for rays in [&w.primary[..50_000], &w.shadow[..], &w.incoherent[..50_000]] {
+        let mut hits = vec![phongref::accel::wide::Hit32::MISS; rays.len()];
+        wide.closest_batch(rays, &mut hits);
+        let mut occluded = vec![false; rays.len()];
+        wide.occluded_batch(rays, &mut occluded);
+        for (k, r) in rays.iter().enumerate() {
+            let one = wide.closest(r);
+            assert_eq!(one.map(|h| h.0), hits[k].t.is_finite().then_some(hits[k].t));
+            assert_eq!(wide.occluded(r), occluded[k], "ray {k}");
+        }
+    }
+}

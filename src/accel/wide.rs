@@ -18,9 +18,11 @@ use obvhs::BvhBuildParams;
 
 #[cfg(target_arch = "x86_64")]
 mod avx2;
+mod batch;
 mod collapse;
 mod scalar;
 
+pub use batch::Hit32;
 pub use collapse::Costs;
 
 /// A ray in single precision with its parameter range.
@@ -186,6 +188,36 @@ impl Wide {
         scalar::occluded::<CONSERVATIVE>(self, p, accept)
     }
 
+    /// Closest hits of `rays`, several traversals interleaved (one thread).
+    pub fn closest_stream(&self, rays: &[Ray32], out: &mut [batch::Hit32]) {
+        assert_eq!(rays.len(), out.len(), "one result per ray");
+        if self.nodes.is_empty() || rays.is_empty() {
+            out.fill(batch::Hit32::MISS);
+            return;
+        }
+        #[cfg(target_arch = "x86_64")]
+        if avx2::available() {
+            // SAFETY: as in `closest_with`.
+            return unsafe { avx2::closest_stream(self, rays, out) };
+        }
+        scalar::closest_stream(self, rays, out)
+    }
+
+    /// Any hits of `rays`, several traversals interleaved (one thread).
+    pub fn occluded_stream(&self, rays: &[Ray32], out: &mut [bool]) {
+        assert_eq!(rays.len(), out.len(), "one result per ray");
+        if self.nodes.is_empty() || rays.is_empty() {
+            out.fill(false);
+            return;
+        }
+        #[cfg(target_arch = "x86_64")]
+        if avx2::available() {
+            // SAFETY: as in `closest_with`.
+            return unsafe { avx2::occluded_stream(self, rays, out) };
+        }
+        scalar::occluded_stream(self, rays, out)
+    }
+
     /// [`Wide::closest`] by the portable kernels, whatever the CPU (tests).
     pub fn closest_scalar(&self, ray: &Ray32) -> Option<(f32, u32)> {
         if self.nodes.is_empty() {
@@ -349,6 +381,155 @@ pub(crate) trait Kernels {
     fn prefetch(_w: &Wide, _r: u32) {}
 }
 
+/// The state of one closest-hit traversal, advanced a node or a leaf at a
+/// time: by [`closest_impl`] to the end, or interleaved with other rays'
+/// by [`closest_stream_impl`].
+pub(crate) struct Closest {
+    p: Prep,
+    tmax: f32,
+    /// Block << 2 | lane of the closest hit so far, or `u32::MAX`.
+    best: u32,
+    /// The node or leaf to visit next.
+    cur: u32,
+    sp: usize,
+    stack: [(u32, f32); STACK],
+}
+
+impl Closest {
+    #[inline(always)]
+    pub(crate) fn new(p: &Prep) -> Closest {
+        Closest {
+            p: *p,
+            tmax: p.tmax,
+            best: u32::MAX,
+            cur: 0,
+            sp: 0,
+            stack: [(0, 0.0); STACK],
+        }
+    }
+
+    #[inline(always)]
+    fn reset(&mut self, p: &Prep) {
+        self.p = *p;
+        self.tmax = p.tmax;
+        self.best = u32::MAX;
+        self.cur = 0;
+        self.sp = 0;
+    }
+
+    /// `(t, id)` of the closest hit, once [`Closest::step`] has finished.
+    #[inline(always)]
+    fn result(&self, w: &Wide) -> Option<(f32, u32)> {
+        (self.best != u32::MAX).then(|| {
+            let b = &w.blocks[(self.best >> 2) as usize];
+            (self.tmax, b.id[(self.best & 3) as usize])
+        })
+    }
+
+    /// Visits `cur` and chooses the next; false when the traversal is over.
+    ///
+    /// # Safety
+    /// The CPU must have `K`'s target features.
+    #[inline(always)]
+    unsafe fn step<K: Kernels, const C: bool>(
+        &mut self,
+        w: &Wide,
+        accept: &mut impl FnMut(u32, f32) -> Option<f32>,
+    ) -> bool {
+        if !is_leaf(self.cur) {
+            if self.descend::<K>(w) {
+                return true;
+            }
+        } else {
+            self.leaf::<K, C>(w, accept);
+        }
+        // Pop the next entry still nearer than the closest hit so far.
+        while self.sp > 0 {
+            self.sp -= 1;
+            let (r, d) = self.stack[self.sp];
+            if d < self.tmax {
+                self.cur = r;
+                return true;
+            }
+        }
+        false
+    }
+
+    /// Tests the children of node `cur`; true if it chose one to visit
+    /// (the others hit are pushed, far first).
+    #[inline(always)]
+    unsafe fn descend<K: Kernels>(&mut self, w: &Wide) -> bool {
+        let node = &w.nodes[self.cur as usize];
+        let (mut mask, dist) = K::node(node, &self.p, self.tmax);
+        if mask == 0 {
+            return false;
+        }
+        let i = mask.trailing_zeros() as usize;
+        mask &= mask - 1;
+        if mask == 0 {
+            self.cur = node.child[i];
+            return true;
+        }
+        let j = mask.trailing_zeros() as usize;
+        mask &= mask - 1;
+        let (c0, d0, c1, d1) = (node.child[i], dist[i], node.child[j], dist[j]);
+        K::prefetch(w, c0);
+        K::prefetch(w, c1);
+        let sp = self.sp;
+        if mask == 0 {
+            // Two: visit the nearer, keep the farther.
+            let (near, far) = if d0 <= d1 {
+                (c0, (c1, d1))
+            } else {
+                (c1, (c0, d0))
+            };
+            self.stack[sp] = far;
+            self.sp = sp + 1;
+            self.cur = near;
+            return true;
+        }
+        // Three or more: push all, sort them far to near, take the nearest.
+        self.stack[sp] = (c0, d0);
+        self.stack[sp + 1] = (c1, d1);
+        let mut top = sp + 2;
+        while mask != 0 {
+            let k = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            K::prefetch(w, node.child[k]);
+            self.stack[top] = (node.child[k], dist[k]);
+            top += 1;
+        }
+        sort_far_to_near(&mut self.stack[sp..top]);
+        self.sp = top - 1;
+        self.cur = self.stack[top - 1].0;
+        true
+    }
+
+    /// Tests the triangles of leaf `cur`.
+    #[inline(always)]
+    unsafe fn leaf<K: Kernels, const C: bool>(
+        &mut self,
+        w: &Wide,
+        accept: &mut impl FnMut(u32, f32) -> Option<f32>,
+    ) {
+        let (a, b) = leaf_range(self.cur);
+        for (bi, blk) in w.blocks[a..b].iter().enumerate() {
+            let (mut mask, t) = K::tri4::<C>(blk, &self.p, self.tmax);
+            while mask != 0 {
+                let lane = mask.trailing_zeros();
+                mask &= mask - 1;
+                let tl = t[lane as usize];
+                if tl < self.tmax {
+                    if let Some(t) = accept(blk.id[lane as usize], tl) {
+                        self.tmax = t;
+                        self.best = ((a + bi) as u32) << 2 | lane;
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// # Safety
 /// The CPU must have `K`'s target features.
 #[inline(always)]
@@ -357,86 +538,52 @@ pub(crate) unsafe fn closest_impl<K: Kernels, const C: bool>(
     p: &Prep,
     mut accept: impl FnMut(u32, f32) -> Option<f32>,
 ) -> Option<(f32, u32)> {
-    let p = *p;
-    let mut tmax = p.tmax;
-    let mut best = u32::MAX;
-    let mut stack = [(0u32, 0f32); STACK];
-    let mut sp = 0usize;
-    let mut cur = 0u32;
-    loop {
-        if !is_leaf(cur) {
-            let node = &w.nodes[cur as usize];
-            let (mut mask, dist) = K::node(node, &p, tmax);
-            if mask != 0 {
-                let i = mask.trailing_zeros() as usize;
-                mask &= mask - 1;
-                if mask == 0 {
-                    cur = node.child[i];
-                    continue;
-                }
-                let j = mask.trailing_zeros() as usize;
-                mask &= mask - 1;
-                let (c0, d0, c1, d1) = (node.child[i], dist[i], node.child[j], dist[j]);
-                if mask == 0 {
-                    // Two: visit the nearer, keep the farther.
-                    K::prefetch(w, c0);
-                    K::prefetch(w, c1);
-                    if d0 <= d1 {
-                        stack[sp] = (c1, d1);
-                        cur = c0;
-                    } else {
-                        stack[sp] = (c0, d0);
-                        cur = c1;
-                    }
-                    sp += 1;
-                    continue;
-                }
-                // Three or more: push all, sort them far to near, take the nearest.
-                let base = sp;
-                K::prefetch(w, c0);
-                K::prefetch(w, c1);
-                stack[sp] = (c0, d0);
-                stack[sp + 1] = (c1, d1);
-                sp += 2;
-                while mask != 0 {
-                    let k = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
-                    K::prefetch(w, node.child[k]);
-                    stack[sp] = (node.child[k], dist[k]);
-                    sp += 1;
-                }
-                sort_far_to_near(&mut stack[base..sp]);
-                sp -= 1;
-                cur = stack[sp].0;
+    let mut s = Closest::new(p);
+    while s.step::<K, C>(w, &mut accept) {}
+    s.result(w)
+}
+
+/// Rays traced at once by the stream traversal.
+pub(crate) const STREAM: usize = 16;
+
+/// Closest hits of many rays, [`STREAM`] traversals interleaved: each
+/// step of one ray prefetches the node it goes to next and yields to the
+/// others, so several cache misses are in flight at once instead of one
+/// (the memory-level parallelism an incoherent ray alone cannot offer).
+///
+/// # Safety
+/// As for [`closest_impl`].
+#[inline(always)]
+pub(crate) unsafe fn closest_stream_impl<K: Kernels>(
+    w: &Wide,
+    rays: &[Ray32],
+    out: &mut [batch::Hit32],
+) {
+    let mut accept = |_, t| Some(t);
+    let n = rays.len().min(STREAM);
+    let mut lanes: [(usize, Closest); STREAM] =
+        std::array::from_fn(|l| (l, Closest::new(&Prep::new(&rays[l.min(rays.len() - 1)]))));
+    let mut next = n;
+    let mut active = n;
+    while active > 0 {
+        for (i, s) in lanes[..n].iter_mut() {
+            if *i == usize::MAX {
                 continue;
             }
-        } else {
-            let (a, b) = leaf_range(cur);
-            for (bi, blk) in w.blocks[a..b].iter().enumerate() {
-                let (mut mask, t) = K::tri4::<C>(blk, &p, tmax);
-                while mask != 0 {
-                    let lane = mask.trailing_zeros();
-                    mask &= mask - 1;
-                    let tl = t[lane as usize];
-                    if tl < tmax {
-                        if let Some(t) = accept(blk.id[lane as usize], tl) {
-                            tmax = t;
-                            best = ((a + bi) as u32) << 2 | lane;
-                        }
-                    }
-                }
+            if s.step::<K, false>(w, &mut accept) {
+                K::prefetch(w, s.cur);
+                continue;
             }
-        }
-        // Pop the next entry still nearer than the closest hit so far.
-        loop {
-            if sp == 0 {
-                return (best != u32::MAX)
-                    .then(|| (tmax, w.blocks[(best >> 2) as usize].id[(best & 3) as usize]));
-            }
-            sp -= 1;
-            if stack[sp].1 < tmax {
-                cur = stack[sp].0;
-                break;
+            out[*i] = s
+                .result(w)
+                .map_or(batch::Hit32::MISS, |(t, id)| batch::Hit32 { t, id });
+            if next < rays.len() {
+                *i = next;
+                s.reset(&Prep::new(&rays[next]));
+                next += 1;
+            } else {
+                *i = usize::MAX;
+                active -= 1;
             }
         }
     }
@@ -491,6 +638,98 @@ pub(crate) unsafe fn occluded_impl<K: Kernels, const C: bool>(
         }
         sp -= 1;
         cur = stack[sp];
+    }
+}
+
+/// The state of one any-hit traversal (see [`Closest`]).
+struct Occluded {
+    p: Prep,
+    cur: u32,
+    sp: usize,
+    hit: bool,
+    stack: [u32; STACK],
+}
+
+impl Occluded {
+    #[inline(always)]
+    fn new(p: &Prep) -> Occluded {
+        Occluded {
+            p: *p,
+            cur: 0,
+            sp: 0,
+            hit: false,
+            stack: [0; STACK],
+        }
+    }
+
+    /// Visits `cur` and chooses the next; false when over (`hit` says how).
+    #[inline(always)]
+    unsafe fn step<K: Kernels>(&mut self, w: &Wide) -> bool {
+        if !is_leaf(self.cur) {
+            let node = &w.nodes[self.cur as usize];
+            let (mut mask, _) = K::node(node, &self.p, self.p.tmax);
+            if mask != 0 {
+                // Any order will do for any hit: no sorting.
+                let i = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                while mask != 0 {
+                    let k = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    K::prefetch(w, node.child[k]);
+                    self.stack[self.sp] = node.child[k];
+                    self.sp += 1;
+                }
+                self.cur = node.child[i];
+                return true;
+            }
+        } else {
+            let (a, b) = leaf_range(self.cur);
+            for blk in &w.blocks[a..b] {
+                if K::tri4::<false>(blk, &self.p, self.p.tmax).0 != 0 {
+                    self.hit = true;
+                    return false;
+                }
+            }
+        }
+        if self.sp == 0 {
+            return false;
+        }
+        self.sp -= 1;
+        self.cur = self.stack[self.sp];
+        true
+    }
+}
+
+/// Any hits of many rays, interleaved as in [`closest_stream_impl`].
+///
+/// # Safety
+/// As for [`closest_impl`].
+#[inline(always)]
+pub(crate) unsafe fn occluded_stream_impl<K: Kernels>(w: &Wide, rays: &[Ray32], out: &mut [bool]) {
+    let n = rays.len().min(STREAM);
+    let mut lanes: [(usize, Occluded); STREAM] =
+        std::array::from_fn(|l| (l, Occluded::new(&Prep::new(&rays[l.min(rays.len() - 1)]))));
+    let mut next = n;
+    let mut active = n;
+    while active > 0 {
+        for (i, s) in lanes[..n].iter_mut() {
+            if *i == usize::MAX {
+                continue;
+            }
+            if s.step::<K>(w) {
+                K::prefetch(w, s.cur);
+                continue;
+            }
+            out[*i] = s.hit;
+            if next < rays.len() {
+                *i = next;
+                *s = Occluded::new(&Prep::new(&rays[next]));
+                next += 1;
+            } else {
+                *i = usize::MAX;
+                active -= 1;
+            }
+        }
     }
 }
 

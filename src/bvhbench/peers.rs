@@ -9,7 +9,10 @@ use obvhs::ray::{Ray, RayHit};
 use obvhs::triangle::Triangle as OTri;
 use obvhs::BvhBuildParams;
 
-use super::{Backend, Mesh};
+use rayon::prelude::*;
+
+use super::{Backend, Mesh, CHUNK};
+use crate::accel::wide::Hit32;
 use crate::accel::{Accel, Ray32, Ray64};
 use crate::geometry::{Geometry, Triangle};
 
@@ -32,6 +35,19 @@ impl Renderer {
             geometry,
             exact,
         }
+    }
+}
+
+impl Renderer {
+    fn closest_chunked(&self, rays: &[Ray32], t: &mut [f32]) {
+        rays.par_chunks(CHUNK)
+            .zip(t.par_chunks_mut(CHUNK))
+            .for_each(|(r, t)| self.closest(r, t));
+    }
+    fn occluded_chunked(&self, rays: &[Ray32], hit: &mut [bool]) {
+        rays.par_chunks(CHUNK)
+            .zip(hit.par_chunks_mut(CHUNK))
+            .for_each(|(r, h)| self.occluded(r, h));
     }
 }
 
@@ -73,6 +89,20 @@ impl Backend for Renderer {
                 w.closest(r).map_or(f32::INFINITY, |h| h.0)
             };
         }
+    }
+    fn closest_all(&self, rays: &[Ray32], t: &mut [f32]) {
+        if self.exact {
+            return self.closest_chunked(rays, t);
+        }
+        let mut hits = vec![Hit32::MISS; rays.len()];
+        self.accel.triangles().closest_batch(rays, &mut hits);
+        t.par_iter_mut().zip(&hits).for_each(|(t, h)| *t = h.t);
+    }
+    fn occluded_all(&self, rays: &[Ray32], hit: &mut [bool]) {
+        if self.exact {
+            return self.occluded_chunked(rays, hit);
+        }
+        self.accel.triangles().occluded_batch(rays, hit);
     }
     fn occluded(&self, rays: &[Ray32], hit: &mut [bool]) {
         let (w, g) = (self.accel.triangles(), &self.geometry);

@@ -3,7 +3,10 @@
 
 use std::arch::x86_64::*;
 
-use super::{closest_impl, occluded_impl, Kernels, Node8, Prep, Tri4, Wide, EDGE_REL};
+use super::{
+    batch::Hit32, closest_impl, closest_stream_impl, occluded_impl, occluded_stream_impl, Kernels,
+    Node8, Prep, Ray32, Tri4, Wide, EDGE_REL,
+};
 
 /// True if this CPU can run these kernels (the answer is cached by std).
 #[inline]
@@ -178,4 +181,18 @@ pub(super) unsafe fn occluded<const C: bool>(
     accept: impl FnMut(u32, f32) -> bool,
 ) -> bool {
     occluded_impl::<Avx2, C>(w, p, accept)
+}
+
+/// # Safety
+/// As for [`closest`].
+#[target_feature(enable = "avx2,fma")]
+pub(super) unsafe fn closest_stream(w: &Wide, rays: &[Ray32], out: &mut [Hit32]) {
+    closest_stream_impl::<Avx2>(w, rays, out)
+}
+
+/// # Safety
+/// As for [`closest`].
+#[target_feature(enable = "avx2,fma")]
+pub(super) unsafe fn occluded_stream(w: &Wide, rays: &[Ray32], out: &mut [bool]) {
+    occluded_stream_impl::<Avx2>(w, rays, out)
 }

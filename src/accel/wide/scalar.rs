@@ -2,7 +2,10 @@
 //! (products and differences rounded separately, so shared edges give
 //! exactly opposite edge functions: the test stays watertight).
 
-use super::{closest_impl, occluded_impl, Kernels, Node8, Prep, Tri4, Wide, EDGE_REL};
+use super::{
+    batch::Hit32, closest_impl, closest_stream_impl, occluded_impl, occluded_stream_impl, Kernels,
+    Node8, Prep, Ray32, Tri4, Wide, EDGE_REL,
+};
 
 pub(super) struct Scalar;
 
@@ -91,4 +94,14 @@ pub(super) fn occluded<const C: bool>(
 ) -> bool {
     // SAFETY: as above.
     unsafe { occluded_impl::<Scalar, C>(w, p, accept) }
+}
+
+pub(super) fn closest_stream(w: &Wide, rays: &[Ray32], out: &mut [Hit32]) {
+    // SAFETY: as above.
+    unsafe { closest_stream_impl::<Scalar>(w, rays, out) }
+}
+
+pub(super) fn occluded_stream(w: &Wide, rays: &[Ray32], out: &mut [bool]) {
+    // SAFETY: as above.
+    unsafe { occluded_stream_impl::<Scalar>(w, rays, out) }
 }
