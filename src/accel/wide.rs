@@ -326,7 +326,9 @@ impl Prep {
         if d[kz] < 0.0 {
             std::mem::swap(&mut kx, &mut ky);
         }
-        let shear = [d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]];
+        // The dominant axis is far from zero, so `rdir[kz]` is exactly
+        // 1 / d[kz]: two products instead of three more divisions.
+        let shear = [d[kx] * rdir[kz], d[ky] * rdir[kz], rdir[kz]];
         Prep {
             rdir,
             org_rdir,
@@ -662,6 +664,14 @@ impl Occluded {
         }
     }
 
+    #[inline(always)]
+    fn reset(&mut self, p: &Prep) {
+        self.p = *p;
+        self.cur = 0;
+        self.sp = 0;
+        self.hit = false;
+    }
+
     /// Visits `cur` and chooses the next; false when over (`hit` says how).
     #[inline(always)]
     unsafe fn step<K: Kernels>(&mut self, w: &Wide) -> bool {
@@ -723,7 +733,7 @@ pub(crate) unsafe fn occluded_stream_impl<K: Kernels>(w: &Wide, rays: &[Ray32], 
             out[*i] = s.hit;
             if next < rays.len() {
                 *i = next;
-                *s = Occluded::new(&Prep::new(&rays[next]));
+                s.reset(&Prep::new(&rays[next]));
                 next += 1;
             } else {
                 *i = usize::MAX;

@@ -124,6 +124,11 @@ impl Kernels for Avx2 {
             _mm_or_ps(_mm_cmpgt_ps(u, eu), _mm_cmpgt_ps(v, ev)),
             _mm_cmpgt_ps(w, ew),
         );
+        let outside = _mm_and_ps(neg, pos);
+        if _mm_movemask_ps(outside) == 0xf {
+            // The ray passes outside all four: skip the distances.
+            return (0, [0.0; 4]);
+        }
         let tt = _mm_add_ps(
             _mm_add_ps(_mm_mul_ps(u, az), _mm_mul_ps(v, bz)),
             _mm_mul_ps(w, cz),
@@ -143,7 +148,7 @@ impl Kernels for Avx2 {
             _mm_setzero_ps()
         };
         let in_range = _mm_or_ps(in_range, uncertain);
-        let hit = _mm_andnot_ps(_mm_and_ps(neg, pos), in_range);
+        let hit = _mm_andnot_ps(outside, in_range);
         let mask = _mm_movemask_ps(hit) as u32;
         let mut t = [0.0f32; 4];
         if mask != 0 {
