@@ -408,32 +408,35 @@ impl Workloads {
     }
 }
 
+/// One run of the three workloads on `backend` on the current pool:
+/// seconds and hit counts per workload.
+pub fn sample(backend: &dyn Backend, w: &Workloads) -> ([f64; 3], [u64; 3]) {
+    let hits = |t: &[f32]| t.iter().filter(|t| t.is_finite()).count() as u64;
+    let (t, p) = time_closest(backend, &w.primary);
+    let primary = hits(&t);
+    let (occluded, s) = time_occluded(backend, &w.shadow);
+    let shadow = occluded.iter().filter(|&&h| h).count() as u64;
+    let (t, i) = time_closest(backend, &w.incoherent);
+    ([p, s, i], [primary, shadow, hits(&t)])
+}
+
+/// The median throughputs of several [`sample`]s.
+pub fn summarize(w: &Workloads, samples: &[([f64; 3], [u64; 3])]) -> Measured {
+    let median_of = |k: usize| median(samples.iter().map(|s| s.0[k]).collect());
+    let mrays = |n: usize, s: f64| n as f64 / s / 1e6;
+    Measured {
+        primary_mrays: mrays(w.primary.len(), median_of(0)),
+        shadow_mrays: mrays(w.shadow.len(), median_of(1)),
+        incoherent_mrays: mrays(w.incoherent.len(), median_of(2)),
+        counts: samples.last().map_or([0; 3], |s| s.1),
+    }
+}
+
 /// Runs the three workloads on `backend`, `reps` times each on the current
 /// pool, and reports the median throughputs.
 pub fn measure(backend: &dyn Backend, w: &Workloads, reps: usize) -> Measured {
-    let reps = reps.max(1);
-    let mut times = [vec![], vec![], vec![]];
-    let mut counts = [0u64; 3];
-    let hits = |t: &[f32]| t.iter().filter(|t| t.is_finite()).count() as u64;
-    for _ in 0..reps {
-        let (t, s) = time_closest(backend, &w.primary);
-        times[0].push(s);
-        counts[0] = hits(&t);
-        let (occluded, s) = time_occluded(backend, &w.shadow);
-        times[1].push(s);
-        counts[1] = occluded.iter().filter(|&&h| h).count() as u64;
-        let (t, s) = time_closest(backend, &w.incoherent);
-        times[2].push(s);
-        counts[2] = hits(&t);
-    }
-    let mrays = |n: usize, s: f64| n as f64 / s / 1e6;
-    let [p, s, i] = times.map(median);
-    Measured {
-        primary_mrays: mrays(w.primary.len(), p),
-        shadow_mrays: mrays(w.shadow.len(), s),
-        incoherent_mrays: mrays(w.incoherent.len(), i),
-        counts,
-    }
+    let samples: Vec<_> = (0..reps.max(1)).map(|_| sample(backend, w)).collect();
+    summarize(w, &samples)
 }
 
 /// Throughputs (Mrays/s) and hit counts of one measurement.
@@ -528,8 +531,10 @@ pub fn resolve(spec: &str) -> Result<Vec<String>> {
     )))
 }
 
-/// Builds and measures each of `names` over `mesh`: on one thread too when
-/// `single`, and on `threads` threads.
+/// Builds each of `names` over `mesh`, then measures them: on one thread
+/// too when `single`, and on `threads` threads. The repetitions take turns
+/// between the backends, so that a change of load on the machine during
+/// the run falls on all of them alike.
 pub fn run(
     mesh: &Mesh,
     names: &[String],
@@ -538,27 +543,41 @@ pub fn run(
     reps: usize,
     mut progress: impl FnMut(&str),
 ) -> Result<Vec<Row>> {
-    let w = on_threads(threads, || Workloads::new(mesh))?;
-    let mut rows = Vec::new();
+    let pool = |n: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| Error::Usage(format!("cannot start threads: {e}")))
+    };
+    let (one, all) = (pool(1)?, pool(threads)?);
+    let w = all.install(|| Workloads::new(mesh));
+    let mut built = Vec::new();
     for name in names {
-        progress(name);
-        let (backend, build_s) = timed_build(name, mesh, threads)?;
-        let one = if single {
-            Some(on_threads(1, || measure(backend.as_ref(), &w, reps))?)
-        } else {
-            None
-        };
-        let multi = on_threads(threads, || measure(backend.as_ref(), &w, reps))?;
-        rows.push(Row {
+        progress(&format!("building {name}"));
+        built.push(timed_build(name, mesh, threads)?);
+    }
+    let mut samples = vec![(vec![], vec![]); built.len()];
+    for rep in 0..reps.max(1) {
+        progress(&format!("repetition {} of {}", rep + 1, reps.max(1)));
+        for ((b, _), (s1, sn)) in built.iter().zip(samples.iter_mut()) {
+            if single {
+                s1.push(one.install(|| sample(b.as_ref(), &w)));
+            }
+            sn.push(all.install(|| sample(b.as_ref(), &w)));
+        }
+    }
+    Ok(names
+        .iter()
+        .zip(built.iter().zip(&samples))
+        .map(|(name, ((_, build_s), (s1, sn)))| Row {
             backend: name.clone(),
             triangles: mesh.len(),
-            build_s,
+            build_s: *build_s,
             threads,
-            single: one,
-            multi,
-        });
-    }
-    Ok(rows)
+            single: single.then(|| summarize(&w, s1)),
+            multi: summarize(&w, sn),
+        })
+        .collect())
 }
 
 /// Whether each row's hit counts agree with the first row's, and the

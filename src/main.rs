@@ -275,9 +275,9 @@ fn bvh_bench(args: BenchArgs) -> Result<bool> {
     };
     let mesh = bvhbench::Mesh::load_obj(&args.mesh)?;
     let single = !args.json && threads > 1;
-    let rows = bvhbench::run(&mesh, &names, threads, single, args.reps, |name| {
+    let rows = bvhbench::run(&mesh, &names, threads, single, args.reps, |what| {
         if !args.json {
-            eprintln!("phongref: bvh-bench: {name} ...");
+            eprintln!("phongref: bvh-bench: {what} ...");
         }
     })?;
     let agree = bvhbench::check(&rows).iter().all(|&(_, ok)| ok);
