@@ -423,9 +423,8 @@ fn far_from_origin_and_rescaled_scenes_agree_and_show_no_acne() {
     for (s, t) in [(1.0, 1e5), (1e-4, 0.0), (1e4, 0.0), (1e-4, 1e5 * 1e-4)] {
         let film = common::render(&transformed_scene(s, t));
         assert_eq!(film.alpha, base.alpha, "coverage at scale {s}, offset {t}");
-        // Stated tolerance: 1e-5 absolute on every pixel but those whose
-        // shadow ray grazes an occluder's silhouette (where any rounding may
-        // flip a hard shadow): at most 0.1% of the pixels.
+        // Stated tolerance: 1e-5 absolute on every pixel. (A hard shadow
+        // edge could in principle flip under rounding; none does here.)
         let off = film
             .rgb
             .chunks(3)
@@ -436,10 +435,7 @@ fn far_from_origin_and_rescaled_scenes_agree_and_show_no_acne() {
             "scale {s}, offset {t}: {off} of {} pixels differ by more than 1e-5",
             base.alpha.len()
         );
-        assert!(
-            off * 1000 <= base.alpha.len(),
-            "scale {s}, offset {t}: {off} pixels differ"
-        );
+        assert!(off == 0, "scale {s}, offset {t}: {off} pixels differ");
     }
 }
 
