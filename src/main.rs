@@ -61,6 +61,9 @@ struct ReportArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// Print the scene plan of the reference render before the sweeps.
+    #[arg(long)]
+    explain: bool,
 }
 
 #[derive(Args)]
@@ -258,9 +261,20 @@ struct RasterArgs {
     /// Draw the frame N times after loading; the summary gives the median.
     #[arg(long, default_value_t = 1)]
     repeat: u32,
+    /// Print the scene plan: what the rasterizer keeps, leaves out, and why.
+    #[arg(long)]
+    explain: bool,
 }
 
 fn main() -> ExitCode {
+    // Like other Unix filters, end quietly when the reader of stdout goes
+    // away (`phongref ... | head`) instead of panicking in println!.
+    #[cfg(target_os = "linux")]
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread
+    // starts has no other effect.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse_from(arguments());
     let result = match cli.command {
         Command::Render(args) => render(args).map(|()| ExitCode::SUCCESS),
@@ -649,6 +663,9 @@ fn raster_frames(args: &RasterArgs, exr: &Path, png: &Option<PathBuf>) -> Result
     }
     let geometry = Geometry::build(&scene, true);
     let rasterizer = Rasterizer::new(&scene, &geometry);
+    if args.explain {
+        explain(&rasterizer.plan().explain(), args.out.json);
+    }
     let load_s = start.elapsed().as_secs_f64();
     let progress = Progress::new(args.repeat as u64);
     let mut times = Vec::with_capacity(args.repeat as usize);
@@ -702,6 +719,16 @@ fn report(args: ReportArgs) -> Result<()> {
             "{}: is a file, not an output folder",
             dir.display()
         )));
+    }
+    if args.explain {
+        let geometry = Geometry::build(&scene, false);
+        let plan = phongref::plan::Plan::new(
+            &scene,
+            &geometry,
+            scene.render.shadows,
+            scene.render.samples_per_pixel,
+        );
+        explain(&plan.explain(), false);
     }
     let config = report::Config::new(args.quick);
     let (result, _) = with_threads(args.threads, || {

@@ -185,3 +185,29 @@ fn the_lean_path_traces_no_shadow_rays_where_none_can_be_blocked() {
     assert_eq!(lean, 0);
     assert!(general > 1000, "{general}");
 }
+
+#[test]
+fn the_rasterizer_gives_the_same_bits_with_its_plan_and_the_general_path() {
+    use phongref::geometry::Geometry;
+    use phongref::raster::{Mode, Rasterizer};
+    for (name, src) in reference_sources().into_iter().chain(stiff_sources()) {
+        let scene = common::scene(&src);
+        let geometry = Geometry::build(&scene, true);
+        let lean = Rasterizer::new(&scene, &geometry);
+        let general = Rasterizer::general(&scene, &geometry);
+        assert!(
+            !lean.plan().shadows(),
+            "the rasterizer never traces shadows"
+        );
+        for mode in [Mode::Flat, Mode::Gouraud, Mode::Phong] {
+            let (a, _) = lean.draw(mode);
+            let (b, _) = general.draw(mode);
+            let bits =
+                |f: &phongref::film::Film| f.rgb.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert!(
+                bits(&a) == bits(&b),
+                "{name} {mode:?}: the plan changed the raster image"
+            );
+        }
+    }
+}

@@ -33,7 +33,8 @@ use rayon::prelude::*;
 use crate::film::Film;
 use crate::geometry::Geometry;
 use crate::light::Light;
-use crate::lighting::Material;
+use crate::lighting::{shade_with, Environment, Kernel, Material, ShadingPoint};
+use crate::plan::{KernelJob, Plan};
 use crate::real::V3;
 use crate::sampling::{hash4, stratified, unit2};
 use crate::scene::Scene;
@@ -107,6 +108,40 @@ pub struct Rasterizer<'a> {
     /// Buffers kept from frame to frame, as a GL context keeps its
     /// framebuffer: fresh allocations of this size cost page faults.
     scratch: Mutex<Scratch>,
+    /// What the scene needs (shadows never: the rasterizer has none).
+    plan: Plan,
+    /// The lighting kernel the plan picked, chosen once, not per pixel.
+    shade: ShadeFn,
+}
+
+/// One evaluation of the lighting equation in f32 with a chosen kernel.
+type ShadeFn = for<'r, 's> fn(&'r Rasterizer<'s>, &ShadingPoint<f32>, u32) -> V3<f32>;
+
+/// `lighting::shade_with` for kernel `K`, visibility 1, the fixed area-light
+/// samples.
+fn shade_kernel<K: Kernel>(r: &Rasterizer, sp: &ShadingPoint<f32>, material: u32) -> V3<f32> {
+    let env = Environment {
+        lights: &r.lights,
+        ambient: r.ambient,
+        model: r.scene.render.model,
+    };
+    shade_with::<f32, K>(
+        sp,
+        &r.materials[material as usize],
+        &env,
+        |li, s| r.light_uv[li][s as usize],
+        |_, _| 1.0,
+    )
+}
+
+/// Picks [`shade_kernel`] for a plan's kernel.
+struct PickShade;
+
+impl KernelJob for PickShade {
+    type Output = ShadeFn;
+    fn run<K: Kernel>(self) -> ShadeFn {
+        shade_kernel::<K>
+    }
 }
 
 /// Per-frame buffers, reused.
@@ -137,6 +172,21 @@ impl<'a> Rasterizer<'a> {
     /// Prepares `geometry` (built from `scene` with tessellated spheres;
     /// analytic spheres in `geometry.spheres` are not drawn).
     pub fn new(scene: &'a Scene, geometry: &Geometry) -> Self {
+        Self::with_plan(scene, geometry, Plan::new(scene, geometry, false, 1))
+    }
+
+    /// A rasterizer running every term (the general path), for proofs of
+    /// equivalence and benchmarks.
+    pub fn general(scene: &'a Scene, geometry: &Geometry) -> Self {
+        Self::with_plan(scene, geometry, Plan::general(scene, geometry, false, 1))
+    }
+
+    /// The plan this rasterizer follows.
+    pub fn plan(&self) -> &Plan {
+        &self.plan
+    }
+
+    fn with_plan(scene: &'a Scene, geometry: &Geometry, plan: Plan) -> Self {
         let lights: Vec<Light<f32>> = scene.lights.iter().map(|l| l.cast()).collect();
         let light_uv = lights
             .iter()
@@ -159,6 +209,8 @@ impl<'a> Rasterizer<'a> {
             ambient: scene.render.ambient.cast(),
             light_uv,
             scratch: Mutex::new(Scratch::default()),
+            shade: plan.dispatch(PickShade),
+            plan,
         }
     }
 

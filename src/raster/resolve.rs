@@ -16,7 +16,7 @@ use rayon::prelude::*;
 use super::coverage::{Viewport, EMPTY};
 use super::{Mode, Rasterizer};
 use crate::film::Film;
-use crate::lighting::{shade, Environment, ShadingPoint};
+use crate::lighting::ShadingPoint;
 use crate::raycast::to_f32;
 use crate::real::V3;
 
@@ -292,18 +292,7 @@ impl Frame<'_> {
             n: V3::from_dvec(n),
             v: V3::from_dvec(v),
         };
-        let env = Environment {
-            lights: &r.lights,
-            ambient: r.ambient,
-            model: r.scene.render.model,
-        };
-        let c = shade(
-            &sp,
-            &r.materials[material as usize],
-            &env,
-            |li, s| r.light_uv[li][s as usize],
-            |_, _| 1.0,
-        );
+        let c = (r.shade)(r, &sp, material);
         [c.x, c.y, c.z]
     }
 }
