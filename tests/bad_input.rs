@@ -328,3 +328,24 @@ fn texture_indices_are_checked_and_polylines_are_not_faces() {
     };
     assert_eq!(mesh.len(), 1, "the polyline is not a face");
 }
+
+/// Found by fuzzing: with debug assertions on (tests, `cargo run` without
+/// `--release`) obvhs validated each BVH with an absolute 1e-5 tolerance
+/// and panicked on valid meshes with large coordinates; that self-check is
+/// now off for obvhs (Cargo.toml).
+#[test]
+fn large_coordinates_build_a_bvh_in_debug_builds() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("m.obj"),
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0.5 0.5 -42949672965\nv -.5 .5 -0.5\n\
+         v -0.5 -0 .5\nv 0.5 100.5 055\nf 1 4 3 2\nf 5 6 1 8 7 3\nf 1 8 4\nf 2 3 7 6 4 1\n",
+    )
+    .unwrap();
+    let src = GOOD.replace("shape = \"sphere\"", "mesh = \"m.obj\"");
+    let scene = Scene::from_source(&dir.path().join("s.toml"), &src).unwrap();
+    let prepared = phongref::pipeline::Prepared::from_scene(scene, false, 0.0);
+    let (film, _) = prepared.render(&Default::default(), &|_| {});
+    assert!(film.rgb.iter().all(|v| v.is_finite()));
+    assert!(film.alpha.iter().any(|&a| a > 0.0), "the mesh is seen");
+}
