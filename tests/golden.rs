@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 
 use phongref::film::{to_u8, Film};
 use phongref::pipeline::{exr_attributes, Prepared};
+use phongref::raster::{Mode, Rasterizer};
 use phongref::raycast::RenderOptions;
 
 fn reference_scenes() -> Vec<PathBuf> {
@@ -72,7 +73,7 @@ fn reference_scenes_match_golden_images() {
 }
 
 #[test]
-fn same_bits_on_one_and_two_threads() {
+fn same_bits_on_one_and_two_threads_rendered_and_rasterized() {
     for scene in reference_scenes() {
         let run = |threads| {
             let pool = rayon::ThreadPoolBuilder::new()
