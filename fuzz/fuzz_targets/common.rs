@@ -6,9 +6,21 @@ use phongref::pipeline::Prepared;
 use phongref::raycast::{Precision, RenderOptions};
 
 /// A scratch folder for this process (the input is written there, since
-/// scenes load their meshes from files), with `files` written once.
+/// scenes load their meshes from files), with `files` written once. Those
+/// of processes that have ended (libFuzzer exits without unwinding, and
+/// `tmin` runs many) are removed.
 pub fn scratch(tag: &str, files: &[(&str, &str)]) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("phongref-fuzz-{tag}-{}", std::process::id()));
+    let prefix = format!("phongref-fuzz-{tag}-");
+    let tmp = std::env::temp_dir();
+    for entry in std::fs::read_dir(&tmp).into_iter().flatten().flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if let Some(pid) = name.strip_prefix(&prefix) {
+            if pid.parse::<u32>().is_ok() && !PathBuf::from(format!("/proc/{pid}")).exists() {
+                let _ = std::fs::remove_dir_all(entry.path());
+            }
+        }
+    }
+    let dir = tmp.join(format!("{prefix}{}", std::process::id()));
     for (name, text) in files {
         let path = dir.join(name);
         std::fs::create_dir_all(path.parent().unwrap()).unwrap();
