@@ -83,19 +83,33 @@ fn same_bits_on_one_and_two_threads_rendered_and_rasterized() {
             pool.install(|| render_file(&scene).0)
         };
         let (a, b) = (run(1), run(2));
-        let bits = |f: &Film| {
-            f.rgb
-                .iter()
-                .chain(&f.alpha)
-                .map(|x| x.to_bits())
-                .collect::<Vec<_>>()
-        };
         assert!(
             bits(&a) == bits(&b),
             "{}: images differ between 1 and 2 threads",
             scene.display()
         );
+        // And rasterized, in every mode.
+        let loaded = phongref::scene::Scene::load(&scene).unwrap();
+        let geometry = phongref::geometry::Geometry::build(&loaded, true);
+        for mode in [Mode::Flat, Mode::Gouraud, Mode::Phong] {
+            let draw = |threads| {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                pool.install(|| Rasterizer::new(&loaded, &geometry).draw(mode).0)
+            };
+            assert!(
+                bits(&draw(1)) == bits(&draw(2)),
+                "{}: {mode:?} differs between 1 and 2 threads",
+                scene.display()
+            );
+        }
     }
+}
+
+fn bits(f: &Film) -> Vec<u32> {
+    f.rgb.iter().chain(&f.alpha).map(|x| x.to_bits()).collect()
 }
 
 #[test]
