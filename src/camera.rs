@@ -35,6 +35,8 @@ pub struct Frame {
     pub right: DVec3,
     /// Unit true up.
     pub up: DVec3,
+    /// `tan(fov_y / 2)`, the image plane's half height at distance 1.
+    pub tan_half_fov: f64,
 }
 
 /// A primary ray: origin, unit direction and the parameter range that
@@ -60,6 +62,7 @@ impl Camera {
             forward,
             right,
             up: right.cross(forward),
+            tan_half_fov: (self.fov_y.to_radians() * 0.5).tan(),
         }
     }
 
@@ -74,7 +77,7 @@ impl Camera {
     pub fn ray(&self, frame: &Frame, px: f64, py: f64) -> PrimaryRay {
         let x = 2.0 * px / self.width as f64 - 1.0;
         let y = 1.0 - 2.0 * py / self.height as f64;
-        let t = (self.fov_y.to_radians() * 0.5).tan();
+        let t = frame.tan_half_fov;
         let d = frame.forward + frame.right * (x * t * self.aspect()) + frame.up * (y * t);
         let dir = d.normalize();
         let cos = dir.dot(frame.forward);
@@ -88,7 +91,9 @@ impl Camera {
 
     /// The `gluLookAt` view matrix.
     pub fn view_matrix(&self) -> DMat4 {
-        let Frame { forward, right, up } = self.frame();
+        let Frame {
+            forward, right, up, ..
+        } = self.frame();
         DMat4::from_cols(
             DVec4::new(right.x, up.x, -forward.x, 0.0),
             DVec4::new(right.y, up.y, -forward.y, 0.0),

@@ -10,6 +10,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::accel::{offset_origin, Accel, Hit, Prim, Ray64};
+use crate::camera::Frame;
 use crate::film::Film;
 use crate::geometry::Geometry;
 use crate::light::Light;
@@ -91,6 +92,8 @@ pub struct RayCaster<'a> {
     terminator: Terminator,
     plan: Plan,
     spp: u32,
+    /// The camera frame, computed once rather than per pixel.
+    frame: Frame,
 }
 
 /// Tile edge in pixels: small enough to balance two threads on a 64-pixel
@@ -138,6 +141,7 @@ impl<'a> RayCaster<'a> {
             terminator: options.terminator.unwrap_or(scene.render.terminator),
             lights,
             plan: plan_for(scene, geometry, options),
+            frame: scene.camera.frame(),
             spp: options
                 .samples_per_pixel
                 .unwrap_or(scene.render.samples_per_pixel),
@@ -198,13 +202,13 @@ impl<'a> RayCaster<'a> {
     /// One pixel: the box-filtered mean of its samples, and its coverage.
     fn pixel<K: Kernel>(&self, x: u32, y: u32, shadow_rays: &mut u64) -> ([f32; 3], f32) {
         let cam = &self.scene.camera;
-        let frame = cam.frame();
+        let frame = &self.frame;
         let pixel = y as u64 * cam.width as u64 + x as u64;
         let mut sum = V3::zero();
         let mut hits = 0u32;
         for s in 0..self.spp {
             let [dx, dy] = pixel_offset(pixel, s, self.spp);
-            let pr = cam.ray(&frame, x as f64 + dx, y as f64 + dy);
+            let pr = cam.ray(frame, x as f64 + dx, y as f64 + dy);
             let ray = Ray64::new(pr.origin, pr.dir);
             match self.accel.closest(self.geometry, &ray, pr.t_min, pr.t_max) {
                 Some(hit) => {

@@ -130,33 +130,87 @@ fn obvhs_ray(r: &Ray32) -> Ray {
     Ray::new(r.origin.into(), r.dir.into(), r.tmin, r.tmax)
 }
 
-/// obvhs' CWBVH with its own triangle test: the plain use of the library.
-pub struct ObvhsCw {
-    bvh: CwBvh,
+/// The traversal calls obvhs' CWBVH and BVH2 share (they have no common
+/// trait in obvhs).
+pub trait ObvhsTree: Send + Sync {
+    /// Builds the tree over `tris` with obvhs' medium preset.
+    fn build(tris: &[OTri]) -> Self;
+    /// The primitive behind a leaf slot.
+    fn primitive(&self, id: usize) -> usize;
+    /// Closest hit.
+    fn closest(&self, ray: Ray, hit: &mut RayHit, f: impl FnMut(&Ray, usize) -> f32) -> bool;
+    /// True if the ray hits nothing.
+    fn misses(&self, ray: Ray, f: impl FnMut(&Ray, usize) -> f32) -> bool;
+}
+
+impl ObvhsTree for CwBvh {
+    fn build(tris: &[OTri]) -> Self {
+        build_cwbvh_from_tris(
+            tris,
+            BvhBuildParams::medium_build(),
+            &mut Default::default(),
+        )
+    }
+    fn primitive(&self, id: usize) -> usize {
+        self.primitive_indices[id] as usize
+    }
+    fn closest(&self, ray: Ray, hit: &mut RayHit, f: impl FnMut(&Ray, usize) -> f32) -> bool {
+        self.ray_traverse(ray, hit, f)
+    }
+    fn misses(&self, ray: Ray, f: impl FnMut(&Ray, usize) -> f32) -> bool {
+        self.ray_traverse_miss(ray, f)
+    }
+}
+
+impl ObvhsTree for Bvh2 {
+    fn build(tris: &[OTri]) -> Self {
+        build_bvh2_from_tris(
+            tris,
+            BvhBuildParams::medium_build(),
+            &mut Default::default(),
+        )
+    }
+    fn primitive(&self, id: usize) -> usize {
+        self.primitive_indices[id] as usize
+    }
+    fn closest(&self, ray: Ray, hit: &mut RayHit, f: impl FnMut(&Ray, usize) -> f32) -> bool {
+        self.ray_traverse(ray, hit, f)
+    }
+    fn misses(&self, ray: Ray, f: impl FnMut(&Ray, usize) -> f32) -> bool {
+        self.ray_traverse_miss(ray, f)
+    }
+}
+
+/// An obvhs tree with obvhs' own triangle test: the plain use of the library.
+pub struct Obvhs<T> {
+    bvh: T,
     tris: Vec<OTri>,
 }
 
-impl ObvhsCw {
+/// obvhs' CWBVH.
+pub type ObvhsCw = Obvhs<CwBvh>;
+/// obvhs' binary BVH.
+pub type ObvhsBvh2 = Obvhs<Bvh2>;
+
+impl<T: ObvhsTree> Obvhs<T> {
     /// Builds with obvhs' medium preset.
-    pub fn build(mesh: &Mesh) -> ObvhsCw {
+    pub fn build(mesh: &Mesh) -> Self {
         let tris = obvhs_tris(mesh);
-        let bvh = build_cwbvh_from_tris(
-            &tris,
-            BvhBuildParams::medium_build(),
-            &mut Default::default(),
-        );
-        ObvhsCw { bvh, tris }
+        Obvhs {
+            bvh: T::build(&tris),
+            tris,
+        }
     }
     fn tri(&self, id: usize) -> &OTri {
-        &self.tris[self.bvh.primitive_indices[id] as usize]
+        &self.tris[self.bvh.primitive(id)]
     }
 }
 
-impl Backend for ObvhsCw {
+impl<T: ObvhsTree> Backend for Obvhs<T> {
     fn closest(&self, rays: &[Ray32], t: &mut [f32]) {
         for (r, t) in rays.iter().zip(t) {
             let mut hit = RayHit::none();
-            self.bvh.ray_traverse(obvhs_ray(r), &mut hit, |ray, id| {
+            self.bvh.closest(obvhs_ray(r), &mut hit, |ray, id| {
                 self.tri(id).intersect(ray)
             });
             *t = hit.t;
@@ -166,48 +220,7 @@ impl Backend for ObvhsCw {
         for (r, h) in rays.iter().zip(hit) {
             *h = !self
                 .bvh
-                .ray_traverse_miss(obvhs_ray(r), |ray, id| self.tri(id).intersect(ray));
-        }
-    }
-}
-
-/// obvhs' binary BVH with its own triangle test.
-pub struct ObvhsBvh2 {
-    bvh: Bvh2,
-    tris: Vec<OTri>,
-}
-
-impl ObvhsBvh2 {
-    /// Builds with obvhs' medium preset.
-    pub fn build(mesh: &Mesh) -> ObvhsBvh2 {
-        let tris = obvhs_tris(mesh);
-        let bvh = build_bvh2_from_tris(
-            &tris,
-            BvhBuildParams::medium_build(),
-            &mut Default::default(),
-        );
-        ObvhsBvh2 { bvh, tris }
-    }
-    fn tri(&self, id: usize) -> &OTri {
-        &self.tris[self.bvh.primitive_indices[id] as usize]
-    }
-}
-
-impl Backend for ObvhsBvh2 {
-    fn closest(&self, rays: &[Ray32], t: &mut [f32]) {
-        for (r, t) in rays.iter().zip(t) {
-            let mut hit = RayHit::none();
-            self.bvh.ray_traverse(obvhs_ray(r), &mut hit, |ray, id| {
-                self.tri(id).intersect(ray)
-            });
-            *t = hit.t;
-        }
-    }
-    fn occluded(&self, rays: &[Ray32], hit: &mut [bool]) {
-        for (r, h) in rays.iter().zip(hit) {
-            *h = !self
-                .bvh
-                .ray_traverse_miss(obvhs_ray(r), |ray, id| self.tri(id).intersect(ray));
+                .misses(obvhs_ray(r), |ray, id| self.tri(id).intersect(ray));
         }
     }
 }
