@@ -20,13 +20,20 @@ use obvhs::BvhBuildParams;
 mod avx2;
 mod batch;
 mod collapse;
+#[cfg(target_arch = "x86_64")]
+pub mod packet;
 mod scalar;
 
 pub use batch::Hit32;
 pub use collapse::Costs;
 
-/// A ray in single precision with its parameter range.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Rays traced together by the packet traversal ([`Wide::closest_packet`]).
+pub const PACKET: usize = 8;
+
+/// A ray in single precision with its parameter range (eight floats, in
+/// this order: the packet traversal loads them as such).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C)]
 pub struct Ray32 {
     /// Origin.
     pub origin: [f32; 3],
@@ -123,6 +130,8 @@ pub struct Wide {
     pub nodes: Vec<Node8>,
     /// Triangle blocks in leaf order.
     pub blocks: Vec<Tri4>,
+    /// The largest coordinate magnitude of any box.
+    reach: f32,
 }
 
 impl Wide {
@@ -134,9 +143,13 @@ impl Wide {
         }
         let bvh2 = build_bvh2(boxes, params.bvh2, &mut Default::default());
         let w = collapse::collapse(&bvh2, tris, params.costs);
+        let reach = boxes.iter().fold(0.0f32, |m, b| {
+            m.max(b.min.abs().max_element()).max(b.max.abs().max_element())
+        });
         Wide {
             nodes: rehouse(w.nodes),
             blocks: rehouse(w.blocks),
+            reach,
         }
     }
 
@@ -218,6 +231,97 @@ impl Wide {
         scalar::occluded_stream(self, rays, out)
     }
 
+    /// Closest hits of up to [`PACKET`] rays traced together: fastest for
+    /// rays that go the same way (see [`packet`](self)); any rays are
+    /// answered as [`Wide::closest`] would.
+    pub fn closest_packet(&self, rays: &[Ray32], out: &mut [Hit32]) {
+        assert!(rays.len() <= PACKET && rays.len() == out.len(), "one result per ray");
+        let mut hits = [None; PACKET];
+        self.closest_packet_with::<false>(rays, None, |_, _, t| Some(t), &mut hits);
+        for (o, h) in out.iter_mut().zip(hits) {
+            *o = h.map_or(Hit32::MISS, |(t, id)| Hit32 { t, id });
+        }
+    }
+
+    /// Any hits of up to [`PACKET`] rays traced together (see
+    /// [`Wide::closest_packet`]).
+    pub fn occluded_packet(&self, rays: &[Ray32], out: &mut [bool]) {
+        assert!(rays.len() <= PACKET && rays.len() == out.len(), "one result per ray");
+        let mut rev = [Ray32::default(); PACKET];
+        let rays = match reversed(rays, &mut rev) {
+            true => &rev[..rays.len()],
+            false => rays,
+        };
+        let mask = self.occluded_packet_with::<false>(rays, None, |_, _, _| true);
+        for (l, o) in out.iter_mut().enumerate() {
+            *o = mask & (1 << l) != 0;
+        }
+    }
+
+    /// [`Wide::closest_with`] for `rays` (at most [`PACKET`]; with
+    /// `reach`, prepared with [`Prep::with_error`]), traced as a packet
+    /// where the CPU and the rays allow: `accept(lane, id, t)` decides lane
+    /// `lane`'s candidates; lane `l`'s answer goes to `out[l]`.
+    pub(crate) fn closest_packet_with<const CONSERVATIVE: bool>(
+        &self,
+        rays: &[Ray32],
+        reach: Option<f32>,
+        mut accept: impl FnMut(usize, u32, f32) -> Option<f32>,
+        out: &mut [Option<(f32, u32)>],
+    ) {
+        if self.nodes.is_empty() {
+            out.fill(None);
+            return;
+        }
+        #[cfg(target_arch = "x86_64")]
+        if avx2::available() {
+            // SAFETY: the CPU has AVX2 and FMA (checked just above).
+            if let Some(p) = unsafe { packet::Packet::new(self, rays, reach) } {
+                // SAFETY: as above; the tree has nodes.
+                let h = unsafe { packet::closest::<CONSERVATIVE>(self, &p, accept) };
+                for (l, o) in out.iter_mut().take(rays.len()).enumerate() {
+                    let b = h.best[l];
+                    *o = (b != u32::MAX)
+                        .then(|| (h.t[l], self.blocks[(b >> 2) as usize].id[(b & 3) as usize]));
+                }
+                return;
+            }
+        }
+        for (l, (r, o)) in rays.iter().zip(out.iter_mut()).enumerate() {
+            let p = prep(r, reach);
+            *o = self.closest_with::<CONSERVATIVE>(&p, |id, t| accept(l, id, t));
+        }
+    }
+
+    /// [`Wide::occluded_with`] for `rays`, as a packet where possible (see
+    /// [`Wide::closest_packet_with`]): bit `l` of the answer is lane `l`'s.
+    pub(crate) fn occluded_packet_with<const CONSERVATIVE: bool>(
+        &self,
+        rays: &[Ray32],
+        reach: Option<f32>,
+        mut accept: impl FnMut(usize, u32, f32) -> bool,
+    ) -> u32 {
+        if self.nodes.is_empty() {
+            return 0;
+        }
+        #[cfg(target_arch = "x86_64")]
+        if avx2::available() {
+            // SAFETY: as in `closest_packet_with`.
+            if let Some(p) = unsafe { packet::Packet::new(self, rays, reach) } {
+                // SAFETY: as above.
+                return unsafe { packet::occluded::<CONSERVATIVE>(self, &p, accept) };
+            }
+        }
+        let mut mask = 0;
+        for (l, r) in rays.iter().enumerate() {
+            let p = prep(r, reach);
+            if self.occluded_with::<CONSERVATIVE>(&p, |id, t| accept(l, id, t)) {
+                mask |= 1 << l;
+            }
+        }
+        mask
+    }
+
     /// [`Wide::closest`] by the portable kernels, whatever the CPU (tests).
     pub fn closest_scalar(&self, ray: &Ray32) -> Option<(f32, u32)> {
         if self.nodes.is_empty() {
@@ -229,6 +333,45 @@ impl Wide {
     /// [`Wide::occluded`] by the portable kernels (tests).
     pub fn occluded_scalar(&self, ray: &Ray32) -> bool {
         !self.nodes.is_empty() && scalar::occluded::<false>(self, &Prep::new(ray), |_, _| true)
+    }
+}
+
+/// If the segments of `rays` share their ends more closely than their
+/// starts (shadow rays toward one light), writes them reversed into `out`
+/// (from the end, in the opposite direction, over the same points) and
+/// returns true: an any-hit packet traced from a common point is bounded
+/// tightly by intervals.
+fn reversed(rays: &[Ray32], out: &mut [Ray32]) -> bool {
+    let extent = |p: &dyn Fn(&Ray32) -> Vec3| {
+        let (lo, hi) = rays.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), r| {
+            (lo.min(p(r)), hi.max(p(r)))
+        });
+        (hi - lo).max_element()
+    };
+    let end = |r: &Ray32| Vec3::from(r.origin) + r.tmax * Vec3::from(r.dir);
+    if rays.len() < 2 || !rays.iter().all(|r| r.tmax.is_finite()) {
+        return false;
+    }
+    if extent(&end) >= extent(&|r| Vec3::from(r.origin)) {
+        return false;
+    }
+    for (o, r) in out.iter_mut().zip(rays) {
+        *o = Ray32 {
+            origin: end(r).to_array(),
+            dir: (-Vec3::from(r.dir)).to_array(),
+            tmin: 0.0,
+            tmax: r.tmax - r.tmin,
+        };
+    }
+    true
+}
+
+/// The [`Prep`] of `r`, with the error bound of `reach` if given.
+fn prep(r: &Ray32, reach: Option<f32>) -> Prep {
+    let p = Prep::new(r);
+    match reach {
+        Some(reach) => p.with_error(reach),
+        None => p,
     }
 }
 
@@ -267,6 +410,12 @@ fn block(ids: &[u32], tris: &[[Vec3; 3]]) -> Tri4 {
     b
 }
 
+/// Direction components smaller than this are replaced by it (with their
+/// sign) before taking reciprocals.
+const PREP_TINY: f32 = 1e-18;
+/// See [`Prep::with_error`].
+const PREP_ERROR_SCALE: f32 = 1.0 / (1u32 << 20) as f32;
+
 /// What a ray needs for the box and triangle tests, computed once.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Prep {
@@ -296,7 +445,7 @@ pub(crate) struct Prep {
 
 impl Prep {
     pub fn new(r: &Ray32) -> Prep {
-        const TINY: f32 = 1e-18;
+        const TINY: f32 = PREP_TINY;
         let d = r.dir;
         let safe = |x: f32| {
             if x.abs() < TINY {
@@ -349,7 +498,7 @@ impl Prep {
     /// translated, sheared coordinate, with slack.
     pub fn with_error(mut self, reach: f32) -> Prep {
         let s = 1.0 + self.shear[0].abs() + self.shear[1].abs();
-        self.delta = reach * s * (1.0 / (1u32 << 20) as f32);
+        self.delta = reach * s * PREP_ERROR_SCALE;
         self
     }
 }
@@ -501,7 +650,7 @@ impl Closest {
             self.stack[top] = (node.child[k], dist[k]);
             top += 1;
         }
-        sort_far_to_near(&mut self.stack[sp..top]);
+        sort_far_to_near(&mut self.stack[sp..top], |e| e.1);
         self.sp = top - 1;
         self.cur = self.stack[top - 1].0;
         true
@@ -543,6 +692,24 @@ pub(crate) unsafe fn closest_impl<K: Kernels, const C: bool>(
     let mut s = Closest::new(p);
     while s.step::<K, C>(w, &mut accept) {}
     s.result(w)
+}
+
+/// [`closest_impl`] over the subtree `root` only: `(t, block << 2 | slot)`
+/// of the closest hit nearer than `p.tmax`, or `(p.tmax, u32::MAX)`.
+///
+/// # Safety
+/// As for [`closest_impl`].
+#[inline(always)]
+pub(crate) unsafe fn subtree_closest<K: Kernels, const C: bool>(
+    w: &Wide,
+    p: &Prep,
+    root: u32,
+    accept: &mut impl FnMut(u32, f32) -> Option<f32>,
+) -> (f32, u32) {
+    let mut s = Closest::new(p);
+    s.cur = root;
+    while s.step::<K, C>(w, accept) {}
+    (s.tmax, s.best)
 }
 
 /// Rays traced at once by the stream traversal.
@@ -597,13 +764,27 @@ pub(crate) unsafe fn closest_stream_impl<K: Kernels>(
 pub(crate) unsafe fn occluded_impl<K: Kernels, const C: bool>(
     w: &Wide,
     p: &Prep,
+    accept: impl FnMut(u32, f32) -> bool,
+) -> bool {
+    subtree_occluded::<K, C>(w, p, 0, accept)
+}
+
+/// [`occluded_impl`] over the subtree `root` only.
+///
+/// # Safety
+/// As for [`closest_impl`].
+#[inline(always)]
+pub(crate) unsafe fn subtree_occluded<K: Kernels, const C: bool>(
+    w: &Wide,
+    p: &Prep,
+    root: u32,
     mut accept: impl FnMut(u32, f32) -> bool,
 ) -> bool {
     let p = *p;
     let tmax = p.tmax;
     let mut stack = [0u32; STACK];
     let mut sp = 0usize;
-    let mut cur = 0u32;
+    let mut cur = root;
     loop {
         if !is_leaf(cur) {
             let node = &w.nodes[cur as usize];
@@ -743,13 +924,13 @@ pub(crate) unsafe fn occluded_stream_impl<K: Kernels>(w: &Wide, rays: &[Ray32], 
     }
 }
 
-/// Insertion sort, largest distance first (so the nearest is popped first).
+/// Insertion sort by `key`, largest first (so the nearest is popped first).
 #[inline(always)]
-fn sort_far_to_near(s: &mut [(u32, f32)]) {
+fn sort_far_to_near<T: Copy>(s: &mut [T], key: impl Fn(&T) -> f32) {
     for i in 1..s.len() {
         let x = s[i];
         let mut j = i;
-        while j > 0 && s[j - 1].1 < x.1 {
+        while j > 0 && key(&s[j - 1]) < key(&x) {
             s[j] = s[j - 1];
             j -= 1;
         }

@@ -140,6 +140,7 @@ pub(super) fn collapse(bvh2: &Bvh2, tris: &[[Vec3; 3]], costs: Costs) -> Wide {
     let mut w = Wide {
         nodes: Vec::with_capacity(tris.len() / 16 + 1),
         blocks: Vec::with_capacity(tris.len() / 3 + 1),
+        reach: 0.0,
     };
     w.nodes.push(empty_node());
     if dp.leaf[0] || bvh2.nodes[0].is_leaf() {
