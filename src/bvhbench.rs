@@ -517,18 +517,25 @@ impl Row {
     }
 }
 
-/// The backends `spec` names: one name, or `all`.
+/// The backends `spec` names: a name, several separated by commas, or
+/// `all`.
 pub fn resolve(spec: &str) -> Result<Vec<String>> {
     if spec == "all" {
         return Ok(BACKENDS.iter().map(|s| s.to_string()).collect());
     }
-    if spec == "embree" || BACKENDS.contains(&spec) {
-        return Ok(vec![spec.to_string()]);
+    let mut names: Vec<String> = Vec::new();
+    for name in spec.split(',').map(str::trim) {
+        if name != "embree" && !BACKENDS.contains(&name) {
+            return Err(Error::Usage(format!(
+                "unknown backend `{name}` (known: {}, all)",
+                BACKENDS.join(", ")
+            )));
+        }
+        if !names.iter().any(|n| n == name) {
+            names.push(name.to_string());
+        }
     }
-    Err(Error::Usage(format!(
-        "unknown backend `{spec}` (known: {}, all)",
-        BACKENDS.join(", ")
-    )))
+    Ok(names)
 }
 
 /// Builds each of `names` over `mesh`, then measures them: on one thread

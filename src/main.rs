@@ -143,8 +143,8 @@ struct BenchArgs {
     /// Threads of the multi-threaded figures (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
-    /// A backend (cwbvh, accel-f64, obvhs-cwbvh, bvh2, bvh-crate, embree)
-    /// or `all`.
+    /// Backends, separated by commas (cwbvh, accel-f64, obvhs-cwbvh, bvh2,
+    /// bvh-crate, embree), or `all`.
     #[arg(long, default_value = "all")]
     backend: String,
     /// Repetitions of each workload; the median counts.

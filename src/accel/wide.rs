@@ -32,7 +32,7 @@ pub const PACKET: usize = 8;
 
 /// A ray in single precision with its parameter range (eight floats, in
 /// this order: the packet traversal loads them as such).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C)]
 pub struct Ray32 {
     /// Origin.
@@ -116,8 +116,8 @@ impl Default for BuildParams {
                 collapse_traversal_cost: 3.0,
             },
             costs: Costs {
-                block: 0.7,
-                max_leaf: 8,
+                block: 0.15,
+                max_leaf: 16,
             },
         }
     }
@@ -247,11 +247,6 @@ impl Wide {
     /// [`Wide::closest_packet`]).
     pub fn occluded_packet(&self, rays: &[Ray32], out: &mut [bool]) {
         assert!(rays.len() <= PACKET && rays.len() == out.len(), "one result per ray");
-        let mut rev = [Ray32::default(); PACKET];
-        let rays = match reversed(rays, &mut rev) {
-            true => &rev[..rays.len()],
-            false => rays,
-        };
         let mask = self.occluded_packet_with::<false>(rays, None, |_, _, _| true);
         for (l, o) in out.iter_mut().enumerate() {
             *o = mask & (1 << l) != 0;
@@ -334,36 +329,6 @@ impl Wide {
     pub fn occluded_scalar(&self, ray: &Ray32) -> bool {
         !self.nodes.is_empty() && scalar::occluded::<false>(self, &Prep::new(ray), |_, _| true)
     }
-}
-
-/// If the segments of `rays` share their ends more closely than their
-/// starts (shadow rays toward one light), writes them reversed into `out`
-/// (from the end, in the opposite direction, over the same points) and
-/// returns true: an any-hit packet traced from a common point is bounded
-/// tightly by intervals.
-fn reversed(rays: &[Ray32], out: &mut [Ray32]) -> bool {
-    let extent = |p: &dyn Fn(&Ray32) -> Vec3| {
-        let (lo, hi) = rays.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), r| {
-            (lo.min(p(r)), hi.max(p(r)))
-        });
-        (hi - lo).max_element()
-    };
-    let end = |r: &Ray32| Vec3::from(r.origin) + r.tmax * Vec3::from(r.dir);
-    if rays.len() < 2 || !rays.iter().all(|r| r.tmax.is_finite()) {
-        return false;
-    }
-    if extent(&end) >= extent(&|r| Vec3::from(r.origin)) {
-        return false;
-    }
-    for (o, r) in out.iter_mut().zip(rays) {
-        *o = Ray32 {
-            origin: end(r).to_array(),
-            dir: (-Vec3::from(r.dir)).to_array(),
-            tmin: 0.0,
-            tmax: r.tmax - r.tmin,
-        };
-    }
-    true
 }
 
 /// The [`Prep`] of `r`, with the error bound of `reach` if given.

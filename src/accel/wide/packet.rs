@@ -435,6 +435,9 @@ fn distinct(b: &super::Tri4) -> usize {
     1 + (1..4).take_while(|&l| b.id[l] != b.id[l - 1]).count()
 }
 
+/// Subtrees entered by at most this many lanes are traversed ray by ray.
+const FEW_LANES: u32 = 1;
+
 /// The lanes of the packet entering each child of `n` in `mask`, by
 /// lane-by-lane box tests before each lane's end `far`: for leaves always
 /// (their triangles cost more than the test, and the lanes choose how they
@@ -524,17 +527,21 @@ pub(crate) unsafe fn closest<const C: bool>(
     let mut cur = (0u32, p.lanes);
     loop {
         let (r, lanes) = cur;
-        if lanes.count_ones() == 1 {
-            // One lane left in this subtree: the single-ray traversal,
-            // one box test for eight children, is cheaper.
-            let lane = lanes.trailing_zeros() as usize;
-            let prep = p.lane(lane, tfar[lane]);
-            let mut acc = |id, t| accept(lane, id, t);
-            let (t, b) = subtree_closest::<Avx2, C>(w, &prep, r, &mut acc);
-            if b != u32::MAX {
-                (tfar[lane], best[lane]) = (t, b);
-                limit = hmax(_mm256_loadu_ps(tfar.as_ptr()));
+        if lanes.count_ones() <= FEW_LANES {
+            // Few lanes left in this subtree: single-ray traversals, one
+            // box test for eight children, are cheaper.
+            let mut m = lanes;
+            while m != 0 {
+                let lane = m.trailing_zeros() as usize;
+                m &= m - 1;
+                let prep = p.lane(lane, tfar[lane]);
+                let mut acc = |id, t| accept(lane, id, t);
+                let (t, b) = subtree_closest::<Avx2, C>(w, &prep, r, &mut acc);
+                if b != u32::MAX {
+                    (tfar[lane], best[lane]) = (t, b);
+                }
             }
+            limit = hmax(_mm256_loadu_ps(tfar.as_ptr()));
         } else if !is_leaf(r) {
             let node = &w.nodes[r as usize];
             let (mut mask, dist) = interval_node(node, &p.ia, limit);
@@ -619,18 +626,22 @@ pub(crate) unsafe fn occluded<const C: bool>(
     loop {
         let (r, lanes) = cur;
         let lanes = lanes & !done;
-        if lanes.count_ones() == 1 {
+        if lanes != 0 && lanes.count_ones() <= FEW_LANES {
             // As in `closest`.
-            let lane = lanes.trailing_zeros() as usize;
-            let prep = p.lane(lane, tfar[lane]);
-            if subtree_occluded::<Avx2, C>(w, &prep, r, |id, t| accept(lane, id, t)) {
-                done |= lanes;
-                if done == p.lanes {
-                    return done;
+            let mut m = lanes;
+            while m != 0 {
+                let lane = m.trailing_zeros() as usize;
+                m &= m - 1;
+                let prep = p.lane(lane, tfar[lane]);
+                if subtree_occluded::<Avx2, C>(w, &prep, r, |id, t| accept(lane, id, t)) {
+                    done |= 1 << lane;
+                    tfar[lane] = f32::NEG_INFINITY;
                 }
-                tfar[lane] = f32::NEG_INFINITY;
-                limit = hmax(_mm256_loadu_ps(tfar.as_ptr()));
             }
+            if done == p.lanes {
+                return done;
+            }
+            limit = hmax(_mm256_loadu_ps(tfar.as_ptr()));
         } else if lanes != 0 && !is_leaf(r) {
             let node = &w.nodes[r as usize];
             let (mut mask, _) = interval_node(node, &p.ia, limit);
