@@ -222,8 +222,9 @@ impl Accel {
     }
 
     /// The f32 ray of `ray` for the conservative traversal over
-    /// (`t_min`, `t_max`), widened by the slack of its f32 distances.
-    fn f32_ray(&self, ray: &Ray64, t_min: f64, t_max: f64) -> (Prep, f32) {
+    /// (`t_min`, `t_max`), widened by the slack of its f32 distances, and
+    /// that slack.
+    fn f32_ray(&self, ray: &Ray64, t_min: f64, t_max: f64) -> (Ray32, f32) {
         let dir = ray.dir.as_vec3();
         let slack =
             self.reach * (1.0 + 1.0 / dir.abs().max_element()) * (1.0 / (1u32 << 17) as f32);
@@ -233,6 +234,12 @@ impl Accel {
             tmin: t_min as f32 - slack - (t_min.abs() as f32) * T_REL,
             tmax: widen(t_max, slack),
         };
+        (r, slack)
+    }
+
+    /// [`Accel::f32_ray`] prepared for the conservative test.
+    fn prep(&self, ray: &Ray64, t_min: f64, t_max: f64) -> (Prep, f32) {
+        let (r, slack) = self.f32_ray(ray, t_min, t_max);
         (Prep::new(&r).with_error(self.reach), slack)
     }
 
@@ -240,39 +247,74 @@ impl Accel {
     pub fn closest(&self, g: &Geometry, ray: &Ray64, t_min: f64, t_max: f64) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         if self.triangles > 0 {
-            let (p, slack) = self.f32_ray(ray, t_min, t_max);
+            let (p, slack) = self.prep(ray, t_min, t_max);
             self.wide.closest_with::<true>(&p, |id, _| {
-                let limit = best.map_or(t_max, |h| h.t);
-                let (t, bary) = ray.triangle(&g.triangles[id as usize].p, t_min, limit)?;
-                best = Some(Hit {
-                    t,
-                    prim: Prim::Triangle(id),
-                    bary,
-                });
-                Some(widen(t, slack))
+                best = Some(nearer_triangle(g, ray, t_min, t_max, best, id)?);
+                best.map(|h| widen(h.t, slack))
             });
         }
-        if !self.spheres.nodes.is_empty() {
-            let limit = best.map_or(t_max, |h| h.t);
-            let mut hit = obvhs::ray::RayHit::none();
-            self.spheres
-                .ray_traverse(sphere_ray(ray, limit), &mut hit, |_, id| {
-                    let limit = best.map_or(t_max, |h| h.t);
-                    let i = self.spheres.primitive_indices[id];
-                    match ray.sphere(&g.spheres[i as usize], t_min, limit) {
-                        Some(t) => {
-                            best = Some(Hit {
-                                t,
-                                prim: Prim::Sphere(i),
-                                bary: [0.0; 3],
-                            });
-                            (t as f32).next_up()
-                        }
-                        None => f32::INFINITY,
-                    }
-                });
-        }
+        self.nearer_sphere(g, ray, t_min, t_max, &mut best);
         best
+    }
+
+    /// [`Accel::closest`] of up to [`wide::PACKET`] rays `(ray, t_min,
+    /// t_max)`, traced together (fastest for rays that go the same way, as
+    /// camera rays of neighbouring pixels do): `out[l]` is what
+    /// [`Accel::closest`] answers for `rays[l]`, whatever the order in
+    /// which the candidates were met.
+    pub fn closest_packet(&self, g: &Geometry, rays: &[(Ray64, f64, f64)], out: &mut [Option<Hit>]) {
+        assert!(rays.len() <= wide::PACKET && rays.len() == out.len(), "one result per ray");
+        out.fill(None);
+        if rays.is_empty() {
+            return;
+        }
+        if self.triangles > 0 {
+            let lanes: [(Ray32, f32); wide::PACKET] = std::array::from_fn(|l| {
+                let (ray, t_min, t_max) = &rays[l.min(rays.len() - 1)];
+                self.f32_ray(ray, *t_min, *t_max)
+            });
+            let r32: [Ray32; wide::PACKET] = std::array::from_fn(|l| lanes[l].0);
+            let mut unused = [None; wide::PACKET];
+            let accept = |l: usize, id: u32, _| {
+                let (ray, t_min, t_max) = &rays[l];
+                out[l] = Some(nearer_triangle(g, ray, *t_min, *t_max, out[l], id)?);
+                out[l].map(|h| widen(h.t, lanes[l].1))
+            };
+            self.wide.closest_packet_with::<true>(
+                &r32[..rays.len()],
+                Some(self.reach),
+                accept,
+                &mut unused[..rays.len()],
+            );
+        }
+        for ((ray, t_min, t_max), best) in rays.iter().zip(out.iter_mut()) {
+            self.nearer_sphere(g, ray, *t_min, *t_max, best);
+        }
+    }
+
+    /// Replaces `best` by the nearest sphere hit nearer than it.
+    fn nearer_sphere(&self, g: &Geometry, ray: &Ray64, t_min: f64, t_max: f64, best: &mut Option<Hit>) {
+        if self.spheres.nodes.is_empty() {
+            return;
+        }
+        let limit = best.map_or(t_max, |h| h.t);
+        let mut hit = obvhs::ray::RayHit::none();
+        self.spheres
+            .ray_traverse(sphere_ray(ray, limit), &mut hit, |_, id| {
+                let limit = best.map_or(t_max, |h| h.t);
+                let i = self.spheres.primitive_indices[id];
+                match ray.sphere(&g.spheres[i as usize], t_min, limit) {
+                    Some(t) => {
+                        *best = Some(Hit {
+                            t,
+                            prim: Prim::Sphere(i),
+                            bary: [0.0; 3],
+                        });
+                        (t as f32).next_up()
+                    }
+                    None => f32::INFINITY,
+                }
+            });
     }
 
     /// True if anything other than `skip` lies at `t` in (`t_min`, `t_max`).
@@ -289,7 +331,7 @@ impl Accel {
                 Some(Prim::Triangle(i)) => i,
                 _ => u32::MAX,
             };
-            let (p, _) = self.f32_ray(ray, t_min, t_max);
+            let (p, _) = self.prep(ray, t_min, t_max);
             let hit = self.wide.occluded_with::<true>(&p, |id, _| {
                 id != skip
                     && ray
@@ -322,6 +364,32 @@ impl Accel {
     pub fn padding(&self) -> f32 {
         self.pad
     }
+}
+
+/// The exact hit of triangle `id` if it is nearer than `best`, or as
+/// near and of a lower id (so that the closest hit does not depend on the
+/// order the candidates come in); else `None`.
+fn nearer_triangle(
+    g: &Geometry,
+    ray: &Ray64,
+    t_min: f64,
+    t_max: f64,
+    best: Option<Hit>,
+    id: u32,
+) -> Option<Hit> {
+    let limit = best.map_or(t_max, |h| h.t.next_up());
+    let (t, bary) = ray.triangle(&g.triangles[id as usize].p, t_min, limit)?;
+    if let Some(b) = best {
+        let nearer = t < b.t || matches!(b.prim, Prim::Triangle(j) if id < j);
+        if !nearer {
+            return None;
+        }
+    }
+    Some(Hit {
+        t,
+        prim: Prim::Triangle(id),
+        bary,
+    })
 }
 
 /// Relative slack of an f32 distance (a few roundings, with margin).

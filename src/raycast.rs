@@ -9,6 +9,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use glam::DVec3;
 use rayon::prelude::*;
 
+use crate::accel::wide::PACKET;
 use crate::accel::{offset_origin, Accel, Hit, Prim, Ray64};
 use crate::camera::Frame;
 use crate::film::Film;
@@ -174,9 +175,10 @@ impl<'a> RayCaster<'a> {
                 let (x0, y0) = ((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
                 let mut shadows = 0;
                 let mut out = Vec::with_capacity((TILE * TILE) as usize);
+                let x1 = (x0 + TILE).min(w);
                 for y in y0..(y0 + TILE).min(h) {
-                    for x in x0..(x0 + TILE).min(w) {
-                        out.push(self.pixel::<K>(x, y, &mut shadows));
+                    for x in (x0..x1).step_by(PACKET) {
+                        self.pixels::<K>(x..(x + PACKET as u32).min(x1), y, &mut shadows, &mut out);
                     }
                 }
                 shadow_rays.fetch_add(shadows, Ordering::Relaxed);
@@ -199,28 +201,47 @@ impl<'a> RayCaster<'a> {
         (film, stats)
     }
 
-    /// One pixel: the box-filtered mean of its samples, and its coverage.
-    fn pixel<K: Kernel>(&self, x: u32, y: u32, shadow_rays: &mut u64) -> ([f32; 3], f32) {
+    /// Pixels `xs` (at most [`PACKET`]) of row `y`: the box-filtered mean
+    /// of each one's samples, and its coverage, appended to `out`. Sample
+    /// `s` of all the pixels is traced as one packet.
+    fn pixels<K: Kernel>(
+        &self,
+        xs: std::ops::Range<u32>,
+        y: u32,
+        shadow_rays: &mut u64,
+        out: &mut Vec<([f32; 3], f32)>,
+    ) {
         let cam = &self.scene.camera;
         let frame = &self.frame;
-        let pixel = y as u64 * cam.width as u64 + x as u64;
-        let mut sum = V3::zero();
-        let mut hits = 0u32;
+        let n = xs.len();
+        let pixel = |x: u32| y as u64 * cam.width as u64 + x as u64;
+        let mut sum = [V3::zero(); PACKET];
+        let mut hits = [0u32; PACKET];
+        let mut found = [None; PACKET];
         for s in 0..self.spp {
-            let [dx, dy] = pixel_offset(pixel, s, self.spp);
-            let pr = cam.ray(frame, x as f64 + dx, y as f64 + dy);
-            let ray = Ray64::new(pr.origin, pr.dir);
-            match self.accel.closest(self.geometry, &ray, pr.t_min, pr.t_max) {
-                Some(hit) => {
-                    hits += 1;
-                    sum = sum + self.shade_hit::<K>(&ray, &hit, pixel, s, shadow_rays);
-                }
-                None => sum = sum + self.scene.render.background,
+            let rays: [(Ray64, f64, f64); PACKET] = std::array::from_fn(|l| {
+                let x = xs.start + (l.min(n - 1)) as u32;
+                let [dx, dy] = pixel_offset(pixel(x), s, self.spp);
+                let pr = cam.ray(frame, x as f64 + dx, y as f64 + dy);
+                (Ray64::new(pr.origin, pr.dir), pr.t_min, pr.t_max)
+            });
+            self.accel
+                .closest_packet(self.geometry, &rays[..n], &mut found[..n]);
+            for (l, x) in xs.clone().enumerate() {
+                sum[l] = sum[l]
+                    + match &found[l] {
+                        Some(hit) => {
+                            hits[l] += 1;
+                            self.shade_hit::<K>(&rays[l].0, hit, pixel(x), s, shadow_rays)
+                        }
+                        None => self.scene.render.background,
+                    };
             }
         }
-        let n = self.spp as f64;
-        let c = sum / n;
-        (c.to_f64().map(to_f32), hits as f32 / self.spp as f32)
+        for l in 0..n {
+            let c = sum[l] / self.spp as f64;
+            out.push((c.to_f64().map(to_f32), hits[l] as f32 / self.spp as f32));
+        }
     }
 
     fn surface(&self, ray: &Ray64, hit: &Hit) -> Surface {
