@@ -289,8 +289,8 @@ pub const BACKENDS: &[&str] = &[
 /// What each backend is, for `--help` and the README.
 pub fn describe(name: &str) -> &'static str {
     match name {
-        "cwbvh" => "the renderer's wide BVH (crate::accel::Wide), f32 watertight test",
-        "accel-f64" => "the renderer's Accel queries: conservative f32 traversal, f64 decisions",
+        "cwbvh" => "the renderer's wide BVH (crate::accel::Wide) in f32: packets and streams",
+        "accel-f64" => "the renderer's Accel queries: conservative f32 packets/rays, f64 decisions",
         "obvhs-cwbvh" => "plain obvhs CWBVH, its own triangle test, index indirection",
         "bvh2" => "obvhs BVH2 (PLOC, reinsertion, collapse), its own triangle test",
         "bvh-crate" => "the bvh crate (SAH binned BVH2, nearest-first iterator)",
@@ -305,8 +305,8 @@ pub fn build(name: &str, mesh: &Mesh, threads: usize) -> Result<Box<dyn Backend>
     let _ = threads;
     let reach = Frame::of(mesh).reach();
     Ok(match name {
-        "cwbvh" => Box::new(peers::Renderer::build(mesh, reach, false)),
-        "accel-f64" => Box::new(peers::Renderer::build(mesh, reach, true)),
+        "cwbvh" => Box::new(peers::WideBvh::build(mesh)),
+        "accel-f64" => Box::new(peers::Renderer::build(mesh, reach)),
         "obvhs-cwbvh" => Box::new(peers::ObvhsCw::build(mesh)),
         "bvh2" => Box::new(peers::ObvhsBvh2::build(mesh)),
         "bvh-crate" => Box::new(peers::BvhCrate::build(mesh)),
@@ -397,7 +397,7 @@ impl Workloads {
     pub fn new(mesh: &Mesh) -> Workloads {
         let frame = Frame::of(mesh);
         let primary = primary_rays(&frame);
-        let exact = peers::Renderer::build(mesh, frame.reach(), true);
+        let exact = peers::Renderer::build(mesh, frame.reach());
         let (t, _) = time_closest(&exact, &primary);
         Workloads {
             shadow: shadow_rays(&frame, &primary, &t),

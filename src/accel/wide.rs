@@ -24,7 +24,7 @@ mod collapse;
 pub mod packet;
 mod scalar;
 
-pub use batch::Hit32;
+pub use batch::{coherent, Hit32};
 pub use collapse::Costs;
 
 /// Rays traced together by the packet traversal ([`Wide::closest_packet`]).

@@ -7,47 +7,78 @@ use obvhs::bvh2::{builder::build_bvh2_from_tris, Bvh2};
 use obvhs::cwbvh::{builder::build_cwbvh_from_tris, CwBvh};
 use obvhs::ray::{Ray, RayHit};
 use obvhs::triangle::Triangle as OTri;
+use obvhs::aabb::Aabb;
 use obvhs::BvhBuildParams;
 
 use rayon::prelude::*;
 
-use super::{Backend, Mesh, CHUNK};
-use crate::accel::wide::Hit32;
-use crate::accel::{Accel, Ray32, Ray64};
+use super::{Backend, Mesh};
+use crate::accel::wide::{coherent, Hit32, PACKET};
+use crate::accel::{Accel, BuildParams, Ray32, Ray64, Wide};
 use crate::geometry::{Geometry, Triangle};
 
-/// The renderer's [`Accel`]: its wide BVH and f32 watertight test
-/// (`exact = false`), or its full f64-exact queries (`exact = true`).
-pub struct Renderer {
-    accel: Accel,
-    geometry: Geometry,
-    exact: bool,
+/// The renderer's wide BVH ([`Wide`]) over the mesh in f32, traced by its
+/// batch entry points: packets for coherent runs of rays, streams for the
+/// rest.
+pub struct WideBvh {
+    wide: Wide,
 }
 
-impl Renderer {
-    /// Builds the renderer's accelerator over `mesh` for rays from within
-    /// `reach` of the origin, as a render would (the geometry conversion
-    /// is the scene's and is not timed by the caller either way).
-    pub fn build(mesh: &Mesh, reach: f32, exact: bool) -> Renderer {
-        let geometry = geometry(mesh);
-        Renderer {
-            accel: Accel::build(&geometry, reach as f64),
-            geometry,
-            exact,
+impl WideBvh {
+    /// Builds the wide BVH over the mesh's triangles and their exact boxes.
+    pub fn build(mesh: &Mesh) -> WideBvh {
+        let tris: Vec<[Vec3; 3]> = (0..mesh.len()).map(|i| mesh.triangle(i)).collect();
+        let boxes: Vec<Aabb> = tris
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(Vec3A::from);
+                Aabb::new(a.min(b).min(c), a.max(b).max(c))
+            })
+            .collect();
+        WideBvh {
+            wide: Wide::build(&tris, &boxes, &BuildParams::default()),
         }
     }
 }
 
-impl Renderer {
-    fn closest_chunked(&self, rays: &[Ray32], t: &mut [f32]) {
-        rays.par_chunks(CHUNK)
-            .zip(t.par_chunks_mut(CHUNK))
-            .for_each(|(r, t)| self.closest(r, t));
+impl Backend for WideBvh {
+    fn closest(&self, rays: &[Ray32], t: &mut [f32]) {
+        for (r, t) in rays.iter().zip(t) {
+            *t = self.wide.closest(r).map_or(f32::INFINITY, |h| h.0);
+        }
     }
-    fn occluded_chunked(&self, rays: &[Ray32], hit: &mut [bool]) {
-        rays.par_chunks(CHUNK)
-            .zip(hit.par_chunks_mut(CHUNK))
-            .for_each(|(r, h)| self.occluded(r, h));
+    fn occluded(&self, rays: &[Ray32], hit: &mut [bool]) {
+        for (r, h) in rays.iter().zip(hit) {
+            *h = self.wide.occluded(r);
+        }
+    }
+    fn closest_all(&self, rays: &[Ray32], t: &mut [f32]) {
+        let mut hits = vec![Hit32::MISS; rays.len()];
+        self.wide.closest_batch(rays, &mut hits);
+        t.par_iter_mut().zip(&hits).for_each(|(t, h)| *t = h.t);
+    }
+    fn occluded_all(&self, rays: &[Ray32], hit: &mut [bool]) {
+        self.wide.occluded_batch(rays, hit);
+    }
+}
+
+/// The renderer's [`Accel`] queries: the conservative f32 traversal with
+/// every candidate decided in f64, coherent runs of rays traced as packets
+/// as the renderer's camera rays are.
+pub struct Renderer {
+    accel: Accel,
+    geometry: Geometry,
+}
+
+impl Renderer {
+    /// Builds the renderer's accelerator over `mesh` for rays from within
+    /// `reach` of the origin, as a render would.
+    pub fn build(mesh: &Mesh, reach: f32) -> Renderer {
+        let geometry = geometry(mesh);
+        Renderer {
+            accel: Accel::build(&geometry, reach as f64),
+            geometry,
+        }
     }
 }
 
@@ -78,41 +109,31 @@ pub fn geometry(mesh: &Mesh) -> Geometry {
 
 impl Backend for Renderer {
     fn closest(&self, rays: &[Ray32], t: &mut [f32]) {
-        let (w, g) = (self.accel.triangles(), &self.geometry);
-        for (r, t) in rays.iter().zip(t) {
-            *t = if self.exact {
-                let hit = self
-                    .accel
-                    .closest(g, &ray64(r), r.tmin as f64, r.tmax as f64);
-                hit.map_or(f32::INFINITY, |h| h.t as f32)
+        let g = &self.geometry;
+        for (group, t) in rays.chunks(PACKET).zip(t.chunks_mut(PACKET)) {
+            let lanes: Vec<(Ray64, f64, f64)> = group
+                .iter()
+                .map(|r| (ray64(r), r.tmin as f64, r.tmax as f64))
+                .collect();
+            let mut hits = [None; PACKET];
+            if coherent(group) {
+                self.accel.closest_packet(g, &lanes, &mut hits[..group.len()]);
             } else {
-                w.closest(r).map_or(f32::INFINITY, |h| h.0)
-            };
+                for (h, (r, t0, t1)) in hits.iter_mut().zip(&lanes) {
+                    *h = self.accel.closest(g, r, *t0, *t1);
+                }
+            }
+            for (t, h) in t.iter_mut().zip(hits) {
+                *t = h.map_or(f32::INFINITY, |h| h.t as f32);
+            }
         }
-    }
-    fn closest_all(&self, rays: &[Ray32], t: &mut [f32]) {
-        if self.exact {
-            return self.closest_chunked(rays, t);
-        }
-        let mut hits = vec![Hit32::MISS; rays.len()];
-        self.accel.triangles().closest_batch(rays, &mut hits);
-        t.par_iter_mut().zip(&hits).for_each(|(t, h)| *t = h.t);
-    }
-    fn occluded_all(&self, rays: &[Ray32], hit: &mut [bool]) {
-        if self.exact {
-            return self.occluded_chunked(rays, hit);
-        }
-        self.accel.triangles().occluded_batch(rays, hit);
     }
     fn occluded(&self, rays: &[Ray32], hit: &mut [bool]) {
-        let (w, g) = (self.accel.triangles(), &self.geometry);
+        let g = &self.geometry;
         for (r, h) in rays.iter().zip(hit) {
-            *h = if self.exact {
-                self.accel
-                    .occluded(g, &ray64(r), r.tmin as f64, r.tmax as f64, None)
-            } else {
-                w.occluded(r)
-            };
+            *h = self
+                .accel
+                .occluded(g, &ray64(r), r.tmin as f64, r.tmax as f64, None);
         }
     }
 }
