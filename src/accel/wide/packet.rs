@@ -311,11 +311,13 @@ pub(crate) struct PacketHits {
     pub best: [u32; WIDTH],
 }
 
-/// Eight child boxes against eight rays: per child, the lanes that enter
-/// it within their range, and their entry distances.
+/// Child `slot` of `n` against the packet's eight rays: the lanes that
+/// enter it within their range. All lanes' directions have the same signs,
+/// so the near and far planes are the same for all, as in the single-ray
+/// test.
 #[inline]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn child(n: &super::Node8, slot: usize, p: &Packet, tfar: __m256) -> (u32, __m256) {
+unsafe fn child(n: &super::Node8, slot: usize, p: &Packet, tfar: __m256) -> u32 {
     let t = |plane: usize, a: usize| {
         _mm256_fmsub_ps(
             _mm256_set1_ps(n.b[plane][slot]),
@@ -323,17 +325,17 @@ unsafe fn child(n: &super::Node8, slot: usize, p: &Packet, tfar: __m256) -> (u32
             p.org_rdir[a],
         )
     };
-    let (x0, x1, y0, y1, z0, z1) = (t(0, 0), t(1, 0), t(2, 1), t(3, 1), t(4, 2), t(5, 2));
+    let [n0, n1, n2] = p.ia.near;
+    let [f0, f1, f2] = p.ia.far;
     let near = _mm256_max_ps(
-        _mm256_max_ps(_mm256_min_ps(x0, x1), _mm256_min_ps(y0, y1)),
-        _mm256_max_ps(_mm256_min_ps(z0, z1), p.tmin),
+        _mm256_max_ps(t(n0, 0), t(n1, 1)),
+        _mm256_max_ps(t(n2, 2), p.tmin),
     );
     let far = _mm256_min_ps(
-        _mm256_min_ps(_mm256_max_ps(x0, x1), _mm256_max_ps(y0, y1)),
-        _mm256_min_ps(_mm256_max_ps(z0, z1), tfar),
+        _mm256_min_ps(t(f0, 0), t(f1, 1)),
+        _mm256_min_ps(t(f2, 2), tfar),
     );
-    let mask = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(near, far)) as u32;
-    (mask, near)
+    _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(near, far)) as u32
 }
 
 /// One triangle (lane `l` of block `b`) against the packet: the lanes that
@@ -453,7 +455,7 @@ unsafe fn entered(n: &super::Node8, mask: &mut u32, p: &Packet, far: __m256) -> 
         let s = m.trailing_zeros() as usize;
         m &= m - 1;
         if !p.ia.common_origin || is_leaf(n.child[s]) {
-            lanes[s] = child(n, s, p, far).0;
+            lanes[s] = child(n, s, p, far);
             if lanes[s] == 0 {
                 *mask &= !(1 << s);
             }
