@@ -628,6 +628,7 @@ pub(crate) unsafe fn occluded<const C: bool>(
     loop {
         let (r, lanes) = cur;
         let lanes = lanes & !done;
+        let before = done;
         if lanes != 0 && lanes.count_ones() <= FEW_LANES {
             // As in `closest`.
             let mut m = lanes;
@@ -643,7 +644,6 @@ pub(crate) unsafe fn occluded<const C: bool>(
             if done == p.lanes {
                 return done;
             }
-            limit = hmax(_mm256_loadu_ps(tfar.as_ptr()));
         } else if lanes != 0 && !is_leaf(r) {
             let node = &w.nodes[r as usize];
             let (mut mask, _) = interval_node(node, &p.ia, limit);
@@ -675,6 +675,8 @@ pub(crate) unsafe fn occluded<const C: bool>(
             if all {
                 return done;
             }
+        }
+        if done != before {
             limit = hmax(_mm256_loadu_ps(tfar.as_ptr()));
         }
         if sp == 0 {
