@@ -262,8 +262,16 @@ impl Accel {
     /// camera rays of neighbouring pixels do): `out[l]` is what
     /// [`Accel::closest`] answers for `rays[l]`, whatever the order in
     /// which the candidates were met.
-    pub fn closest_packet(&self, g: &Geometry, rays: &[(Ray64, f64, f64)], out: &mut [Option<Hit>]) {
-        assert!(rays.len() <= wide::PACKET && rays.len() == out.len(), "one result per ray");
+    pub fn closest_packet(
+        &self,
+        g: &Geometry,
+        rays: &[(Ray64, f64, f64)],
+        out: &mut [Option<Hit>],
+    ) {
+        assert!(
+            rays.len() <= wide::PACKET && rays.len() == out.len(),
+            "one result per ray"
+        );
         out.fill(None);
         if rays.is_empty() {
             return;
@@ -293,7 +301,14 @@ impl Accel {
     }
 
     /// Replaces `best` by the nearest sphere hit nearer than it.
-    fn nearer_sphere(&self, g: &Geometry, ray: &Ray64, t_min: f64, t_max: f64, best: &mut Option<Hit>) {
+    fn nearer_sphere(
+        &self,
+        g: &Geometry,
+        ray: &Ray64,
+        t_min: f64,
+        t_max: f64,
+        best: &mut Option<Hit>,
+    ) {
         if self.spheres.nodes.is_empty() {
             return;
         }

@@ -12,7 +12,9 @@ use phongref::geometry::{Geometry, Sphere, Triangle};
 
 /// The f32 wide BVH of `mesh`, as the benchmark builds it.
 fn wide(mesh: &Mesh) -> Wide {
-    Accel::build(&bvhbench::geometry(mesh), 4.0).triangles().clone()
+    Accel::build(&bvhbench::geometry(mesh), 4.0)
+        .triangles()
+        .clone()
 }
 
 /// Packets of every size from 1 to [`PACKET`], cut from `rays` in order.
@@ -66,7 +68,9 @@ fn each_lane_of_a_packet_is_the_single_ray_answer() {
                 wide.closest_packet(packet, &mut closest[..packet.len()]);
                 wide.occluded_packet(packet, &mut any[..packet.len()]);
                 for (l, r) in packet.iter().enumerate() {
-                    let one = wide.closest(r).map_or(Hit32::MISS, |(t, id)| Hit32 { t, id });
+                    let one = wide
+                        .closest(r)
+                        .map_or(Hit32::MISS, |(t, id)| Hit32 { t, id });
                     assert_eq!(closest[l], one, "{name}: lane {l} of {}", packet.len());
                     assert_eq!(any[l], wide.occluded(r), "{name}: lane {l}");
                     hits += one.t.is_finite() as u32;
@@ -75,7 +79,10 @@ fn each_lane_of_a_packet_is_the_single_ray_answer() {
             }
         }
         // The sets exercise hits and misses alike.
-        assert!(hits > 10_000 && occluded > 10_000, "{hits} hits, {occluded} occluded");
+        assert!(
+            hits > 10_000 && occluded > 10_000,
+            "{hits} hits, {occluded} occluded"
+        );
     }
 }
 
@@ -89,7 +96,9 @@ fn batches_of_packets_and_streams_equal_single_rays() {
         let mut occluded = vec![false; rays.len()];
         wide.occluded_batch(&rays, &mut occluded);
         for (k, r) in rays.iter().enumerate() {
-            let one = wide.closest(r).map_or(Hit32::MISS, |(t, id)| Hit32 { t, id });
+            let one = wide
+                .closest(r)
+                .map_or(Hit32::MISS, |(t, id)| Hit32 { t, id });
             assert_eq!(hits[k], one, "{name}: ray {k}");
             assert_eq!(occluded[k], wide.occluded(r), "{name}: ray {k}");
         }
@@ -164,7 +173,10 @@ fn renderer_packets_equal_single_queries_ties_included() {
         accel.closest_packet(&g, group, &mut out);
         for ((ray, t0, t1), packet) in group.iter().zip(&out) {
             let single: Option<Hit> = accel.closest(&g, ray, *t0, *t1);
-            let (a, b) = (packet.expect("every ray hits"), single.expect("every ray hits"));
+            let (a, b) = (
+                packet.expect("every ray hits"),
+                single.expect("every ray hits"),
+            );
             assert_eq!((a.t, a.prim, a.bary), (b.t, b.prim, b.bary));
             match a.prim {
                 Prim::Sphere(_) => spheres += 1,

@@ -144,7 +144,8 @@ impl Wide {
         let bvh2 = build_bvh2(boxes, params.bvh2, &mut Default::default());
         let w = collapse::collapse(&bvh2, tris, params.costs);
         let reach = boxes.iter().fold(0.0f32, |m, b| {
-            m.max(b.min.abs().max_element()).max(b.max.abs().max_element())
+            m.max(b.min.abs().max_element())
+                .max(b.max.abs().max_element())
         });
         Wide {
             nodes: rehouse(w.nodes),
@@ -235,7 +236,10 @@ impl Wide {
     /// rays that go the same way (see [`packet`](self)); any rays are
     /// answered as [`Wide::closest`] would.
     pub fn closest_packet(&self, rays: &[Ray32], out: &mut [Hit32]) {
-        assert!(rays.len() <= PACKET && rays.len() == out.len(), "one result per ray");
+        assert!(
+            rays.len() <= PACKET && rays.len() == out.len(),
+            "one result per ray"
+        );
         let mut hits = [None; PACKET];
         self.closest_packet_with::<false>(rays, None, |_, _, t| Some(t), &mut hits);
         for (o, h) in out.iter_mut().zip(hits) {
@@ -246,7 +250,10 @@ impl Wide {
     /// Any hits of up to [`PACKET`] rays traced together (see
     /// [`Wide::closest_packet`]).
     pub fn occluded_packet(&self, rays: &[Ray32], out: &mut [bool]) {
-        assert!(rays.len() <= PACKET && rays.len() == out.len(), "one result per ray");
+        assert!(
+            rays.len() <= PACKET && rays.len() == out.len(),
+            "one result per ray"
+        );
         let mask = self.occluded_packet_with::<false>(rays, None, |_, _, _| true);
         for (l, o) in out.iter_mut().enumerate() {
             *o = mask & (1 << l) != 0;
@@ -753,18 +760,11 @@ pub(crate) unsafe fn subtree_occluded<K: Kernels, const C: bool>(
     loop {
         if !is_leaf(cur) {
             let node = &w.nodes[cur as usize];
-            let (mut mask, _) = K::node(node, &p, tmax);
+            let (mask, _) = K::node(node, &p, tmax);
             if mask != 0 {
-                // Any order will do for any hit: no sorting.
-                let i = mask.trailing_zeros() as usize;
-                mask &= mask - 1;
-                while mask != 0 {
-                    let k = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
-                    K::prefetch(w, node.child[k]);
-                    stack[sp] = node.child[k];
-                    sp += 1;
-                }
+                let i = push_any_order::<K, _>(w, mask, &mut stack, &mut sp, |k| {
+                    (node.child[k], node.child[k])
+                });
                 cur = node.child[i];
                 continue;
             }
@@ -823,18 +823,11 @@ impl Occluded {
     unsafe fn step<K: Kernels>(&mut self, w: &Wide) -> bool {
         if !is_leaf(self.cur) {
             let node = &w.nodes[self.cur as usize];
-            let (mut mask, _) = K::node(node, &self.p, self.p.tmax);
+            let (mask, _) = K::node(node, &self.p, self.p.tmax);
             if mask != 0 {
-                // Any order will do for any hit: no sorting.
-                let i = mask.trailing_zeros() as usize;
-                mask &= mask - 1;
-                while mask != 0 {
-                    let k = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
-                    K::prefetch(w, node.child[k]);
-                    self.stack[self.sp] = node.child[k];
-                    self.sp += 1;
-                }
+                let (stack, sp) = (&mut self.stack, &mut self.sp);
+                let i =
+                    push_any_order::<K, _>(w, mask, stack, sp, |k| (node.child[k], node.child[k]));
                 self.cur = node.child[i];
                 return true;
             }
@@ -887,6 +880,30 @@ pub(crate) unsafe fn occluded_stream_impl<K: Kernels>(w: &Wide, rays: &[Ray32], 
             }
         }
     }
+}
+
+/// For an any-hit traversal, where any order will do: pushes `entry(k)`
+/// for each child slot `k` of `mask` but the first, prefetching the child,
+/// and returns the first slot (to visit next).
+#[inline(always)]
+fn push_any_order<K: Kernels, T>(
+    w: &Wide,
+    mut mask: u32,
+    stack: &mut [T],
+    sp: &mut usize,
+    entry: impl Fn(usize) -> (u32, T),
+) -> usize {
+    let first = mask.trailing_zeros() as usize;
+    mask &= mask - 1;
+    while mask != 0 {
+        let k = mask.trailing_zeros() as usize;
+        mask &= mask - 1;
+        let (child, e) = entry(k);
+        K::prefetch(w, child);
+        stack[*sp] = e;
+        *sp += 1;
+    }
+    first
 }
 
 /// Insertion sort by `key`, largest first (so the nearest is popped first).

@@ -3,11 +3,11 @@
 //! crate.
 
 use glam::{DVec3, Vec3, Vec3A};
+use obvhs::aabb::Aabb;
 use obvhs::bvh2::{builder::build_bvh2_from_tris, Bvh2};
 use obvhs::cwbvh::{builder::build_cwbvh_from_tris, CwBvh};
 use obvhs::ray::{Ray, RayHit};
 use obvhs::triangle::Triangle as OTri;
-use obvhs::aabb::Aabb;
 use obvhs::BvhBuildParams;
 
 use rayon::prelude::*;
@@ -117,7 +117,8 @@ impl Backend for Renderer {
                 .collect();
             let mut hits = [None; PACKET];
             if coherent(group) {
-                self.accel.closest_packet(g, &lanes, &mut hits[..group.len()]);
+                self.accel
+                    .closest_packet(g, &lanes, &mut hits[..group.len()]);
             } else {
                 for (h, (r, t0, t1)) in hits.iter_mut().zip(&lanes) {
                     *h = self.accel.closest(g, r, *t0, *t1);

@@ -43,7 +43,13 @@ impl Wide {
         rays.par_chunks(CHUNK)
             .zip(out.par_chunks_mut(CHUNK))
             .for_each(|(r, o)| {
-                self.each_group(r, o, Hit32::MISS, Wide::closest_packet, Wide::closest_stream)
+                self.each_group(
+                    r,
+                    o,
+                    Hit32::MISS,
+                    Wide::closest_packet,
+                    Wide::closest_stream,
+                )
             });
     }
 

@@ -21,11 +21,12 @@ use std::arch::x86_64::*;
 
 use super::avx2::Avx2;
 use super::{
-    is_leaf, subtree_closest, subtree_occluded, Kernels, Prep, leaf_range, sort_far_to_near, Ray32, Wide, EDGE_REL, PREP_ERROR_SCALE, PREP_TINY, STACK,
+    is_leaf, leaf_range, push_any_order, sort_far_to_near, subtree_closest, subtree_occluded,
+    Kernels, Prep, Ray32, Wide, EDGE_REL, PREP_ERROR_SCALE, PREP_TINY, STACK,
 };
 
-/// Rays in a packet.
-pub const WIDTH: usize = 8;
+/// Rays in a packet: one per lane of a 256-bit vector.
+const WIDTH: usize = super::PACKET;
 
 /// The rays of a packet, lane by lane, and which lanes are in use.
 #[derive(Clone, Copy)]
@@ -41,7 +42,7 @@ pub(crate) struct Packet {
     k: [usize; 3],
     /// Lanes holding a ray.
     lanes: u32,
-    /// The interval bounds of the whole packet (see [`bounds`]).
+    /// The interval bounds of the whole packet.
     ia: Interval,
 }
 
@@ -275,7 +276,10 @@ unsafe fn interval_node(n: &super::Node8, ia: &Interval, tfar: f32) -> (u32, [f3
     };
     let lower = |a: usize| _mm256_sub_ps(range(ia.near[a], a).0, ia.margin[a]);
     let upper = |a: usize| _mm256_add_ps(range(ia.far[a], a).1, ia.margin[a]);
-    let near = max(max(lower(0), lower(1)), max(lower(2), _mm256_set1_ps(ia.tmin)));
+    let near = max(
+        max(lower(0), lower(1)),
+        max(lower(2), _mm256_set1_ps(ia.tmin)),
+    );
     let far = min(min(upper(0), upper(1)), min(upper(2), _mm256_set1_ps(tfar)));
     let mask = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(near, far)) as u32;
     let mut dist = [0.0f32; 8];
@@ -319,11 +323,7 @@ pub(crate) struct PacketHits {
 #[target_feature(enable = "avx2,fma")]
 unsafe fn child(n: &super::Node8, slot: usize, p: &Packet, tfar: __m256) -> u32 {
     let t = |plane: usize, a: usize| {
-        _mm256_fmsub_ps(
-            _mm256_set1_ps(n.b[plane][slot]),
-            p.rdir[a],
-            p.org_rdir[a],
-        )
+        _mm256_fmsub_ps(_mm256_set1_ps(n.b[plane][slot]), p.rdir[a], p.org_rdir[a])
     };
     let [n0, n1, n2] = p.ia.near;
     let [f0, f1, f2] = p.ia.far;
@@ -650,16 +650,8 @@ pub(crate) unsafe fn occluded<const C: bool>(
             let far = _mm256_loadu_ps(tfar.as_ptr());
             let entering = entered(node, &mut mask, p, far);
             if mask != 0 {
-                // Any order will do for any hit.
-                let i = mask.trailing_zeros() as usize;
-                mask &= mask - 1;
-                while mask != 0 {
-                    let k = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
-                    Avx2::prefetch(w, node.child[k]);
-                    stack[sp] = (node.child[k], entering[k]);
-                    sp += 1;
-                }
+                let entry = |k: usize| (node.child[k], (node.child[k], entering[k]));
+                let i = push_any_order::<Avx2, _>(w, mask, &mut stack, &mut sp, entry);
                 cur = (node.child[i], entering[i]);
                 continue;
             }
