@@ -506,7 +506,7 @@ pub(crate) trait Kernels {
 
 /// The state of one closest-hit traversal, advanced a node or a leaf at a
 /// time: by [`closest_impl`] to the end, or interleaved with other rays'
-/// by [`closest_stream_impl`].
+/// by [`stream_impl`].
 pub(crate) struct Closest {
     p: Prep,
     tmax: f32,
@@ -687,10 +687,99 @@ pub(crate) unsafe fn subtree_closest<K: Kernels, const C: bool>(
 /// Rays traced at once by the stream traversal.
 pub(crate) const STREAM: usize = 16;
 
-/// Closest hits of many rays, [`STREAM`] traversals interleaved: each
-/// step of one ray prefetches the node it goes to next and yields to the
+/// One traversal of a stream: started, advanced a step at a time, and
+/// read out when over.
+trait StreamLane: Sized {
+    /// The answer for one ray.
+    type Answer;
+    fn start(p: &Prep) -> Self;
+    fn restart(&mut self, p: &Prep);
+    /// # Safety
+    /// The CPU must have `K`'s target features.
+    unsafe fn step<K: Kernels>(&mut self, w: &Wide) -> bool;
+    /// The node or leaf the next step visits.
+    fn next(&self) -> u32;
+    fn answer(&self, w: &Wide) -> Self::Answer;
+}
+
+impl StreamLane for Closest {
+    type Answer = batch::Hit32;
+    fn start(p: &Prep) -> Self {
+        Closest::new(p)
+    }
+    fn restart(&mut self, p: &Prep) {
+        self.reset(p)
+    }
+    #[inline(always)]
+    unsafe fn step<K: Kernels>(&mut self, w: &Wide) -> bool {
+        Closest::step::<K, false>(self, w, &mut |_, t| Some(t))
+    }
+    fn next(&self) -> u32 {
+        self.cur
+    }
+    fn answer(&self, w: &Wide) -> batch::Hit32 {
+        self.result(w)
+            .map_or(batch::Hit32::MISS, |(t, id)| batch::Hit32 { t, id })
+    }
+}
+
+impl StreamLane for Occluded {
+    type Answer = bool;
+    fn start(p: &Prep) -> Self {
+        Occluded::new(p)
+    }
+    fn restart(&mut self, p: &Prep) {
+        self.reset(p)
+    }
+    #[inline(always)]
+    unsafe fn step<K: Kernels>(&mut self, w: &Wide) -> bool {
+        Occluded::step::<K>(self, w)
+    }
+    fn next(&self) -> u32 {
+        self.cur
+    }
+    fn answer(&self, _: &Wide) -> bool {
+        self.hit
+    }
+}
+
+/// The answers for many rays, [`STREAM`] traversals interleaved: each step
+/// of one ray prefetches the node it goes to next and yields to the
 /// others, so several cache misses are in flight at once instead of one
 /// (the memory-level parallelism an incoherent ray alone cannot offer).
+///
+/// # Safety
+/// As for [`closest_impl`].
+#[inline(always)]
+unsafe fn stream_impl<K: Kernels, L: StreamLane>(w: &Wide, rays: &[Ray32], out: &mut [L::Answer]) {
+    let n = rays.len().min(STREAM);
+    let mut lanes: [(usize, L); STREAM] =
+        std::array::from_fn(|l| (l, L::start(&Prep::new(&rays[l.min(rays.len() - 1)]))));
+    let mut next = n;
+    let mut active = n;
+    while active > 0 {
+        for (i, s) in lanes[..n].iter_mut() {
+            if *i == usize::MAX {
+                continue;
+            }
+            if s.step::<K>(w) {
+                K::prefetch(w, s.next());
+                continue;
+            }
+            out[*i] = s.answer(w);
+            if next < rays.len() {
+                *i = next;
+                s.restart(&Prep::new(&rays[next]));
+                next += 1;
+            } else {
+                *i = usize::MAX;
+                active -= 1;
+            }
+        }
+    }
+}
+
+/// Closest hits of many rays, interleaved (see [`stream_impl`]).
 ///
 /// # Safety
 /// As for [`closest_impl`].
@@ -700,34 +789,7 @@ pub(crate) unsafe fn closest_stream_impl<K: Kernels>(
     rays: &[Ray32],
     out: &mut [batch::Hit32],
 ) {
-    let mut accept = |_, t| Some(t);
-    let n = rays.len().min(STREAM);
-    let mut lanes: [(usize, Closest); STREAM] =
-        std::array::from_fn(|l| (l, Closest::new(&Prep::new(&rays[l.min(rays.len() - 1)]))));
-    let mut next = n;
-    let mut active = n;
-    while active > 0 {
-        for (i, s) in lanes[..n].iter_mut() {
-            if *i == usize::MAX {
-                continue;
-            }
-            if s.step::<K, false>(w, &mut accept) {
-                K::prefetch(w, s.cur);
-                continue;
-            }
-            out[*i] = s
-                .result(w)
-                .map_or(batch::Hit32::MISS, |(t, id)| batch::Hit32 { t, id });
-            if next < rays.len() {
-                *i = next;
-                s.reset(&Prep::new(&rays[next]));
-                next += 1;
-            } else {
-                *i = usize::MAX;
-                active -= 1;
-            }
-        }
-    }
+    stream_impl::<K, Closest>(w, rays, out)
 }
 
 /// # Safety
@@ -849,37 +911,13 @@ impl Occluded {
     }
 }
 
-/// Any hits of many rays, interleaved as in [`closest_stream_impl`].
+/// Any hits of many rays, interleaved (see [`stream_impl`]).
 ///
 /// # Safety
 /// As for [`closest_impl`].
 #[inline(always)]
 pub(crate) unsafe fn occluded_stream_impl<K: Kernels>(w: &Wide, rays: &[Ray32], out: &mut [bool]) {
-    let n = rays.len().min(STREAM);
-    let mut lanes: [(usize, Occluded); STREAM] =
-        std::array::from_fn(|l| (l, Occluded::new(&Prep::new(&rays[l.min(rays.len() - 1)]))));
-    let mut next = n;
-    let mut active = n;
-    while active > 0 {
-        for (i, s) in lanes[..n].iter_mut() {
-            if *i == usize::MAX {
-                continue;
-            }
-            if s.step::<K>(w) {
-                K::prefetch(w, s.cur);
-                continue;
-            }
-            out[*i] = s.hit;
-            if next < rays.len() {
-                *i = next;
-                s.reset(&Prep::new(&rays[next]));
-                next += 1;
-            } else {
-                *i = usize::MAX;
-                active -= 1;
-            }
-        }
-    }
+    stream_impl::<K, Occluded>(w, rays, out)
 }
 
 /// For an any-hit traversal, where any order will do: pushes `entry(k)`
