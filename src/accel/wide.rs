@@ -130,7 +130,9 @@ pub struct Wide {
     pub nodes: Vec<Node8>,
     /// Triangle blocks in leaf order.
     pub blocks: Vec<Tri4>,
-    /// The largest coordinate magnitude of any box.
+    /// The largest coordinate magnitude of any box (for the packet
+    /// traversal's rounding bound).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     reach: f32,
 }
 
@@ -672,6 +674,7 @@ pub(crate) unsafe fn closest_impl<K: Kernels, const C: bool>(
 /// # Safety
 /// As for [`closest_impl`].
 #[inline(always)]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 pub(crate) unsafe fn subtree_closest<K: Kernels, const C: bool>(
     w: &Wide,
     p: &Prep,
