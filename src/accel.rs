@@ -342,21 +342,57 @@ impl Accel {
         skip: Option<Prim>,
     ) -> bool {
         if self.triangles > 0 {
-            let skip = match skip {
-                Some(Prim::Triangle(i)) => i,
-                _ => u32::MAX,
-            };
             let (p, _) = self.prep(ray, t_min, t_max);
-            let hit = self.wide.occluded_with::<true>(&p, |id, _| {
-                id != skip
-                    && ray
-                        .triangle(&g.triangles[id as usize].p, t_min, t_max)
-                        .is_some()
-            });
-            if hit {
+            let blocks = |id, _| triangle_blocks(g, ray, t_min, t_max, skip, id);
+            if self.wide.occluded_with::<true>(&p, blocks) {
                 return true;
             }
         }
+        self.sphere_blocks(g, ray, t_min, t_max, skip)
+    }
+
+    /// [`Accel::occluded`] of up to [`wide::PACKET`] queries `(ray, t_min,
+    /// t_max, skip)` traced together (fastest for rays that go the same
+    /// way): bit `l` of the answer is query `l`'s.
+    pub fn occluded_packet(
+        &self,
+        g: &Geometry,
+        queries: &[(Ray64, f64, f64, Option<Prim>)],
+    ) -> u32 {
+        let n = queries.len();
+        assert!(n <= wide::PACKET, "at most a packet of queries");
+        let mut mask = 0;
+        if self.triangles > 0 && n > 0 {
+            let r32: [Ray32; wide::PACKET] = std::array::from_fn(|l| {
+                let (ray, t_min, t_max, _) = &queries[l.min(n - 1)];
+                self.f32_ray(ray, *t_min, *t_max).0
+            });
+            let blocks = |l: usize, id, _| {
+                let (ray, t_min, t_max, skip) = &queries[l];
+                triangle_blocks(g, ray, *t_min, *t_max, *skip, id)
+            };
+            mask = self
+                .wide
+                .occluded_packet_with::<true>(&r32[..n], Some(self.reach), blocks);
+        }
+        for (l, (ray, t_min, t_max, skip)) in queries.iter().enumerate() {
+            if mask & (1 << l) == 0 && self.sphere_blocks(g, ray, *t_min, *t_max, *skip) {
+                mask |= 1 << l;
+            }
+        }
+        mask
+    }
+
+    /// True if a sphere other than `skip` lies along `ray` in (`t_min`,
+    /// `t_max`).
+    fn sphere_blocks(
+        &self,
+        g: &Geometry,
+        ray: &Ray64,
+        t_min: f64,
+        t_max: f64,
+        skip: Option<Prim>,
+    ) -> bool {
         if self.spheres.nodes.is_empty() {
             return false;
         }
@@ -379,6 +415,22 @@ impl Accel {
     pub fn padding(&self) -> f32 {
         self.pad
     }
+}
+
+/// True if triangle `id`, unless it is `skip`, lies along `ray` in
+/// (`t_min`, `t_max`) by the exact test.
+fn triangle_blocks(
+    g: &Geometry,
+    ray: &Ray64,
+    t_min: f64,
+    t_max: f64,
+    skip: Option<Prim>,
+    id: u32,
+) -> bool {
+    Some(Prim::Triangle(id)) != skip
+        && ray
+            .triangle(&g.triangles[id as usize].p, t_min, t_max)
+            .is_some()
 }
 
 /// The exact hit of triangle `id` if it is nearer than `best`, or as

@@ -131,10 +131,24 @@ impl Backend for Renderer {
     }
     fn occluded(&self, rays: &[Ray32], hit: &mut [bool]) {
         let g = &self.geometry;
-        for (r, h) in rays.iter().zip(hit) {
-            *h = self
-                .accel
-                .occluded(g, &ray64(r), r.tmin as f64, r.tmax as f64, None);
+        for (group, hit) in rays.chunks(PACKET).zip(hit.chunks_mut(PACKET)) {
+            let queries: Vec<_> = group
+                .iter()
+                .map(|r| (ray64(r), r.tmin as f64, r.tmax as f64, None))
+                .collect();
+            let mask = if coherent(group) {
+                self.accel.occluded_packet(g, &queries)
+            } else {
+                (0..group.len())
+                    .filter(|&l| {
+                        let (r, t0, t1, skip) = &queries[l];
+                        self.accel.occluded(g, r, *t0, *t1, *skip)
+                    })
+                    .fold(0, |m, l| m | 1 << l)
+            };
+            for (l, h) in hit.iter_mut().enumerate() {
+                *h = mask & (1 << l) != 0;
+            }
         }
     }
 }
