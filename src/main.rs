@@ -204,6 +204,9 @@ struct RenderArgs {
     /// Ignore the scene plan: every term and shadow ray (same image, slower).
     #[arg(long)]
     general: bool,
+    /// Trace each ray on its own, not in packets (same image, slower).
+    #[arg(long)]
+    single_rays: bool,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -425,6 +428,7 @@ fn render(args: RenderArgs) -> Result<()> {
             TerminatorArg::Hanika => Terminator::Hanika,
         }),
         general: args.general,
+        single_rays: args.single_rays,
     };
     if let Some(spp) = args.spp {
         if spp == 0 || phongref::sampling::exact_sqrt(spp).is_none() {

@@ -49,6 +49,10 @@ pub struct RenderOptions {
     /// Run the general kernel with every term and shadow ray, ignoring the
     /// scene plan (`--general`): for proofs of equivalence and benchmarks.
     pub general: bool,
+    /// Trace every camera and shadow ray on its own instead of in packets
+    /// (`--single-rays`): the same image and ray counts, for proofs of
+    /// equivalence and benchmarks.
+    pub single_rays: bool,
 }
 
 impl RenderOptions {
@@ -95,6 +99,8 @@ pub struct RayCaster<'a> {
     spp: u32,
     /// The camera frame, computed once rather than per pixel.
     frame: Frame,
+    /// Trace camera rays and shadow rays in packets.
+    packets: bool,
 }
 
 /// Tile edge in pixels: small enough to balance two threads on a 64-pixel
@@ -143,6 +149,7 @@ impl<'a> RayCaster<'a> {
             lights,
             plan: plan_for(scene, geometry, options),
             frame: scene.camera.frame(),
+            packets: !options.single_rays,
             spp: options
                 .samples_per_pixel
                 .unwrap_or(scene.render.samples_per_pixel),
@@ -225,14 +232,24 @@ impl<'a> RayCaster<'a> {
                 let pr = cam.ray(frame, x as f64 + dx, y as f64 + dy);
                 (Ray64::new(pr.origin, pr.dir), pr.t_min, pr.t_max)
             });
-            self.accel
-                .closest_packet(self.geometry, &rays[..n], &mut found[..n]);
+            if self.packets {
+                self.accel
+                    .closest_packet(self.geometry, &rays[..n], &mut found[..n]);
+            } else {
+                for ((ray, t_min, t_max), f) in rays.iter().zip(&mut found[..n]) {
+                    *f = self.accel.closest(self.geometry, ray, *t_min, *t_max);
+                }
+            }
+            let surfaces: [Option<Surface>; PACKET] =
+                std::array::from_fn(|l| found[l].map(|hit| self.surface(&rays[l].0, &hit)));
+            let ahead = self.trace_ahead::<K>(&surfaces[..n]);
             for (l, x) in xs.clone().enumerate() {
                 sum[l] = sum[l]
-                    + match &found[l] {
-                        Some(hit) => {
+                    + match &surfaces[l] {
+                        Some(surf) => {
                             hits[l] += 1;
-                            self.shade_hit::<K>(&rays[l].0, hit, pixel(x), s, shadow_rays)
+                            let ahead = |li: usize| ahead.get(li).and_then(|row| row[l]);
+                            self.shade_hit::<K>(surf, pixel(x), s, shadow_rays, ahead)
                         }
                         None => self.scene.render.background,
                     };
@@ -289,26 +306,80 @@ impl<'a> RayCaster<'a> {
         }
     }
 
+    /// The lighting equation at `surf`; `ahead(light)` is the visibility of
+    /// `light` if it was traced ahead ([`RayCaster::trace_ahead`]).
     fn shade_hit<K: Kernel>(
         &self,
-        ray: &Ray64,
-        hit: &Hit,
+        surf: &Surface,
         pixel: u64,
         ps: u32,
         shadow_rays: &mut u64,
+        ahead: impl Fn(usize) -> Option<bool>,
     ) -> V3<f64> {
-        let surf = self.surface(ray, hit);
         let m = surf.material as usize;
+        let at = (pixel, ps);
         match self.precision {
             Precision::F64 => {
                 let material = &self.scene.materials[m];
-                self.shade_in::<f64, K>(&surf, &self.lights, material, pixel, ps, shadow_rays)
+                self.shade_in::<f64, K>(surf, &self.lights, material, at, shadow_rays, ahead)
             }
             Precision::F32 => {
                 let material = &self.materials_f32[m];
-                self.shade_in::<f32, K>(&surf, &self.lights_f32, material, pixel, ps, shadow_rays)
+                self.shade_in::<f32, K>(surf, &self.lights_f32, material, at, shadow_rays, ahead)
                     .cast()
             }
+        }
+    }
+
+    /// Traces, as packets, the shadow rays the lighting equation is about
+    /// to ask for at `surfaces` (one per lane, `None` for a miss): for each
+    /// light that can be occluded and is not an area light (whose rays
+    /// differ per sample), from each point facing it. `[light][lane]` is
+    /// the visibility, `None` where not traced. The equation still decides
+    /// what it asks (an answer it does not ask for is unused); it is asked
+    /// the same questions, so the image and the ray counts are the same as
+    /// with one shadow ray at a time.
+    fn trace_ahead<K: Kernel>(&self, surfaces: &[Option<Surface>]) -> Vec<[Option<bool>; PACKET]> {
+        if !K::SHADOWS || !self.packets {
+            return vec![];
+        }
+        let mut ahead = vec![[None; PACKET]; self.lights.len()];
+        for (li, row) in ahead.iter_mut().enumerate() {
+            if !self.plan.occludable[li] || self.lights[li].is_area() {
+                continue;
+            }
+            let mut queries = Vec::with_capacity(PACKET);
+            let mut lanes = Vec::with_capacity(PACKET);
+            for (l, surf) in surfaces.iter().enumerate() {
+                let Some(surf) = surf else { continue };
+                if let Some((dir, dist)) = self.toward_light(surf, li) {
+                    queries.push(self.shadow_query(surf, dir, dist));
+                    lanes.push(l);
+                }
+            }
+            if queries.len() < 2 {
+                continue;
+            }
+            let occluded = self.accel.occluded_packet(self.geometry, &queries);
+            for (k, &l) in lanes.iter().enumerate() {
+                row[l] = Some(occluded & (1 << k) == 0);
+            }
+        }
+        ahead
+    }
+
+    /// The unit direction and distance from `surf` to light `li`, computed
+    /// as the lighting equation computes them, if `surf` faces the light
+    /// (else the equation asks nothing: both terms need N.L > 0).
+    fn toward_light(&self, surf: &Surface, li: usize) -> Option<(DVec3, f64)> {
+        fn toward<R: Real>(sp: &ShadingPoint<f64>, light: &Light<R>) -> Option<(DVec3, f64)> {
+            let inc = light.incident(sp.p.cast(), [R::zero(); 2]);
+            (sp.n.cast::<R>().dot(inc.dir) > R::zero())
+                .then(|| (DVec3::from(inc.dir.to_f64()), inc.dist.to_f64()))
+        }
+        match self.precision {
+            Precision::F64 => toward(&surf.sp, &self.lights[li]),
+            Precision::F32 => toward(&surf.sp, &self.lights_f32[li]),
         }
     }
 
@@ -319,9 +390,9 @@ impl<'a> RayCaster<'a> {
         surf: &Surface,
         lights: &[Light<R>],
         material: &Material<R>,
-        pixel: u64,
-        ps: u32,
+        (pixel, ps): (u64, u32),
         shadow_rays: &mut u64,
+        ahead: impl Fn(usize) -> Option<bool>,
     ) -> V3<R> {
         let sp = ShadingPoint {
             p: surf.sp.p.cast(),
@@ -343,15 +414,24 @@ impl<'a> RayCaster<'a> {
                     return R::one();
                 }
                 *shadow_rays += 1;
-                let l = DVec3::from(inc.dir.to_f64());
-                R::of(self.visible(surf, l, inc.dist.to_f64()))
+                let visible = ahead(li).unwrap_or_else(|| {
+                    let l = DVec3::from(inc.dir.to_f64());
+                    let (ray, t_min, t_max, skip) = self.shadow_query(surf, l, inc.dist.to_f64());
+                    !self.accel.occluded(self.geometry, &ray, t_min, t_max, skip)
+                });
+                if visible {
+                    R::one()
+                } else {
+                    R::zero()
+                }
             },
         )
     }
 
-    /// 1 if nothing blocks the segment from the surface along the unit `l`
-    /// to the light at distance `dist`.
-    fn visible(&self, surf: &Surface, l: DVec3, dist: f64) -> f64 {
+    /// The shadow-ray query from the surface along the unit `l` to the
+    /// light at distance `dist`: the offset ray, its range, and the
+    /// primitive it must not see.
+    fn shadow_query(&self, surf: &Surface, l: DVec3, dist: f64) -> (Ray64, f64, f64, Option<Prim>) {
         let ng = surf.ng_toward_viewer;
         let side = if ng.dot(l) >= 0.0 { ng } else { -ng };
         let origin = offset_origin(surf.shadow_from, side);
@@ -360,17 +440,12 @@ impl<'a> RayCaster<'a> {
         } else {
             f64::INFINITY
         };
-        let ray = Ray64::new(origin, l);
         // A triangle cannot shadow its own points; a sphere can (from inside).
         let skip = match surf.prim {
             Prim::Triangle(_) => Some(surf.prim),
             Prim::Sphere(_) => None,
         };
-        if self.accel.occluded(self.geometry, &ray, 0.0, dist, skip) {
-            0.0
-        } else {
-            1.0
-        }
+        (Ray64::new(origin, l), 0.0, dist, skip)
     }
 }
 

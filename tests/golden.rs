@@ -1,6 +1,7 @@
 //! Every reference scene against its small golden EXR (PHONGREF_BLESS=1
 //! rewrites them), and the image-file contract: channels, coverage,
-//! header attributes, PNG quantisation; identical bits on 1 and 2 threads.
+//! header attributes, PNG quantisation; identical bits on 1 and 2 threads
+//! and with packets or one ray at a time.
 
 mod common;
 
@@ -106,6 +107,44 @@ fn same_bits_on_one_and_two_threads_rendered_and_rasterized() {
             );
         }
     }
+}
+
+/// Packets (camera rays of eight pixels, and the shadow rays they are about
+/// to ask for) are only a way to trace: the image and the ray counts are
+/// those of one ray at a time, bit for bit, with supersampling, in f32
+/// lighting, and with area lights sampled.
+#[test]
+fn packets_give_the_bits_of_one_ray_at_a_time() {
+    use phongref::raycast::Precision;
+    let variants = [
+        RenderOptions::default(),
+        RenderOptions {
+            samples_per_pixel: Some(4),
+            light_samples: Some(4),
+            ..RenderOptions::default()
+        },
+        RenderOptions {
+            precision: Precision::F32,
+            ..RenderOptions::default()
+        },
+    ];
+    let mut shadow_rays = 0;
+    for scene in reference_scenes() {
+        let prepared = Prepared::load(&scene, false).unwrap();
+        for options in &variants {
+            let (packets, a) = prepared.render(options, &|_| {});
+            let single = RenderOptions {
+                single_rays: true,
+                ..options.clone()
+            };
+            let (one, b) = prepared.render(&single, &|_| {});
+            assert_eq!(bits(&packets), bits(&one), "{scene:?} {options:?}");
+            assert_eq!(packets.alpha, one.alpha, "{scene:?}");
+            assert_eq!(a, b, "{scene:?}: ray counts");
+            shadow_rays += a.shadow_rays;
+        }
+    }
+    assert!(shadow_rays > 100_000, "{shadow_rays}");
 }
 
 fn bits(f: &Film) -> Vec<u32> {
