@@ -190,9 +190,7 @@ impl Packet {
             },
         })
     }
-}
 
-impl Packet {
     /// Lane `l` as a single ray's [`Prep`], with the end `tmax`.
     #[inline(always)]
     fn lane(&self, l: usize, tmax: f32) -> Prep {
@@ -465,8 +463,9 @@ unsafe fn entered(n: &super::Node8, mask: &mut u32, p: &Packet, far: __m256) -> 
 }
 
 /// The triangles of leaf `r` against the `lanes` of the packet whose ends
-/// are `tfar`, a triangle at a time for all lanes: `hit(lane, block, slot, t)` for each candidate nearer than
-/// the lane's end. Returns early when `hit` returns true.
+/// are `tfar`, a triangle at a time for all lanes: `hit(lane, block, slot,
+/// t)` for each candidate nearer than the lane's end. Returns early when
+/// `hit` returns true.
 #[inline(always)]
 unsafe fn leaf<const C: bool>(
     w: &Wide,
