@@ -35,8 +35,11 @@ pub struct Mesh {
 impl Mesh {
     /// Loads an OBJ, fan-triangulating its polygons (all objects merged).
     pub fn load_obj(path: &Path) -> Result<Mesh> {
-        if !path.is_file() {
+        if !path.exists() {
             return Err(Error::in_file(path, "no such mesh file"));
+        }
+        if !path.is_file() {
+            return Err(Error::in_file(path, "not a regular file"));
         }
         let options = tobj::LoadOptions {
             triangulate: true,

@@ -74,6 +74,8 @@ fn each_error_names_file_line_and_key() {
         ("shape = \"sphere\"", "shape = \"sphere\"\nscale = [1.0, 2.0, 1.0]", "bad.toml:21: `object[0].scale`: an analytic sphere takes a uniform scale only"),
         ("shape = \"sphere\"", "shape = \"sphere\"\nscale = 0.0", "bad.toml:21: `object[0].scale`: must not be zero"),
         ("shape = \"sphere\"", "mesh = \"nowhere.obj\"", "nowhere.obj: No such file"),
+        // A device would be read forever: refused by what it is.
+        ("shape = \"sphere\"", "mesh = \"/dev/zero\"", "/dev/zero: not a regular file"),
         ("[[material]]", "[render]\nsamples_per_pixel = 3\n\n[[material]]", "bad.toml:16: `render.samples_per_pixel`: must be a square"),
         ("[[material]]", "[render]\nmodel = \"cook\"\n\n[[material]]", "bad.toml:16: unknown variant `cook`"),
         ("fov_y = 40.0", "fov_y = = 40.0", "bad.toml:5: extra `=`"),
@@ -258,6 +260,7 @@ fn outputs_never_overwrite_inputs_and_failures_leave_existing_files_alone() {
     // whose folder is a file.
     let (code, err) = phongref(&["render", d.to_str().unwrap()]);
     assert_eq!(code, 2, "{err}");
+    assert!(err.contains("not a regular file"), "{err}");
     std::fs::write(d.join("latin1.toml"), b"# caf\xe9\n").unwrap();
     let (code, err) = phongref(&[
         "render",

@@ -185,11 +185,24 @@ pub struct Scene {
     pub mesh_files: Vec<PathBuf>,
 }
 
+/// The bytes of `path` if it is a regular file (or a link to one): a
+/// device or a pipe named as a scene or mesh (`/dev/zero`) would otherwise
+/// be read forever.
+pub(crate) fn read_regular(path: &Path) -> std::io::Result<Vec<u8>> {
+    if !std::fs::metadata(path)?.is_file() {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file",
+        ));
+    }
+    std::fs::read(path)
+}
+
 impl Scene {
     /// Reads, parses and validates a scene file (`.toml` or `.json`), with
     /// the meshes it names.
     pub fn load(file: &Path) -> Result<Scene> {
-        let bytes = std::fs::read(file).map_err(|e| Error::io(file, e))?;
+        let bytes = read_regular(file).map_err(|e| Error::io(file, e))?;
         let src = String::from_utf8(bytes)
             .map_err(|_| Error::in_file(file, "the scene file is not valid UTF-8"))?;
         Self::from_source(file, &src)

@@ -151,7 +151,9 @@ pub(super) fn load(
     materials: &mut Vec<Material<f64>>,
     names: &mut Vec<String>,
 ) -> Result<TriMesh> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let bytes = super::read_regular(path).map_err(|e| Error::io(path, e))?;
+    let text = String::from_utf8(bytes)
+        .map_err(|_| Error::in_file(path, "the OBJ file is not valid UTF-8"))?;
     let scan = scan(path, &text)?;
     if !scan.has_faces {
         return Err(Error::in_file(path, "the OBJ file has no faces"));
@@ -226,12 +228,11 @@ fn without_lines(text: &str) -> String {
 /// the MTL format defines. `None` if it cannot be read: not fatal. tobj
 /// itself panics on a colour of fewer than three numbers.
 fn mtl_text(path: &Path) -> Result<Option<String>> {
-    let text = match std::fs::read_to_string(path) {
-        Ok(text) => text,
-        Err(e) if e.kind() == std::io::ErrorKind::InvalidData => {
-            return Err(Error::in_file(path, "the MTL file is not valid UTF-8"))
-        }
-        Err(_) => return Ok(None),
+    let Ok(bytes) = super::read_regular(path) else {
+        return Ok(None);
+    };
+    let Ok(text) = String::from_utf8(bytes) else {
+        return Err(Error::in_file(path, "the MTL file is not valid UTF-8"));
     };
     let mut out = String::with_capacity(text.len());
     for (n, line) in text.lines().enumerate() {
