@@ -221,6 +221,11 @@ impl Accel {
         &self.wide
     }
 
+    /// How many triangles the BVH holds.
+    pub fn triangle_count(&self) -> usize {
+        self.triangles
+    }
+
     /// The f32 ray of `ray` for the conservative traversal over
     /// (`t_min`, `t_max`), widened by the slack of its f32 distances, and
     /// that slack.

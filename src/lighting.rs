@@ -192,7 +192,8 @@ pub type General = Terms<true, true, true, true, true>;
 ///
 /// `sample_uv(light, sample)` gives the position in [0, 1)^2 of area-light
 /// sample `sample` of light `light` (it is not called for other lights);
-/// `visibility(light, incident)` gives `vis` in [0, 1] and is called only
+/// `visibility(light, sample, incident)` gives `vis` in [0, 1] (`sample`
+/// is 0 but for area lights) and is called only
 /// where the unshadowed contribution is non-zero, so no shadow ray is wasted
 /// on a light that cannot contribute.
 pub fn shade<R: Real>(
@@ -200,7 +201,7 @@ pub fn shade<R: Real>(
     m: &Material<R>,
     env: &Environment<R>,
     sample_uv: impl FnMut(usize, u32) -> [R; 2],
-    visibility: impl FnMut(usize, &Incident<R>) -> R,
+    visibility: impl FnMut(usize, u32, &Incident<R>) -> R,
 ) -> V3<R> {
     shade_with::<R, General>(sp, m, env, sample_uv, visibility)
 }
@@ -212,7 +213,7 @@ pub fn shade_with<R: Real, K: Kernel>(
     m: &Material<R>,
     env: &Environment<R>,
     mut sample_uv: impl FnMut(usize, u32) -> [R; 2],
-    mut visibility: impl FnMut(usize, &Incident<R>) -> R,
+    mut visibility: impl FnMut(usize, u32, &Incident<R>) -> R,
 ) -> V3<R> {
     let mut color = m.emission + m.ka.mul_elem(env.ambient);
     for (index, light) in env.lights.iter().enumerate() {
@@ -231,7 +232,7 @@ pub fn shade_with<R: Real, K: Kernel>(
                 continue;
             }
             let vis = if K::SHADOWS {
-                visibility(index, &inc)
+                visibility(index, s, &inc)
             } else {
                 R::one()
             };

@@ -99,9 +99,17 @@ pub struct RayCaster<'a> {
     spp: u32,
     /// The camera frame, computed once rather than per pixel.
     frame: Frame,
-    /// Trace camera rays and shadow rays in packets.
+    /// Trace camera rays and shadow rays in packets (where the scene has
+    /// [`PACKET_TRIANGLES`] triangles or more).
     packets: bool,
 }
+
+/// Scenes with fewer triangles are traced one ray at a time: a packet
+/// saves traversal work, and a tree this small (or one of analytic
+/// spheres, whose obvhs traversal is per ray anyway) has little to save;
+/// measured, packets cost 3% on a sphere and a plane and save 25% on the
+/// dragon. The image is the same either way.
+const PACKET_TRIANGLES: usize = 256;
 
 /// Tile edge in pixels: small enough to balance two threads on a 64-pixel
 /// image, large enough that scheduling costs nothing.
@@ -149,7 +157,7 @@ impl<'a> RayCaster<'a> {
             lights,
             plan: plan_for(scene, geometry, options),
             frame: scene.camera.frame(),
-            packets: !options.single_rays,
+            packets: !options.single_rays && accel.triangle_count() >= PACKET_TRIANGLES,
             spp: options
                 .samples_per_pixel
                 .unwrap_or(scene.render.samples_per_pixel),
@@ -242,13 +250,16 @@ impl<'a> RayCaster<'a> {
             }
             let surfaces: [Option<Surface>; PACKET] =
                 std::array::from_fn(|l| found[l].map(|hit| self.surface(&rays[l].0, &hit)));
-            let ahead = self.trace_ahead::<K>(&surfaces[..n]);
+            let pixels: [u64; PACKET] = std::array::from_fn(|l| pixel(xs.start + l as u32));
+            let ahead = self.trace_ahead::<K>(&surfaces[..n], &pixels, s);
             for (l, x) in xs.clone().enumerate() {
                 sum[l] = sum[l]
                     + match &surfaces[l] {
                         Some(surf) => {
                             hits[l] += 1;
-                            let ahead = |li: usize| ahead.get(li).and_then(|row| row[l]);
+                            let ahead = |li: usize, ls: u32| {
+                                ahead.get(li)?.get(ls as usize).and_then(|lanes| lanes[l])
+                            };
                             self.shade_hit::<K>(surf, pixel(x), s, shadow_rays, ahead)
                         }
                         None => self.scene.render.background,
@@ -306,15 +317,16 @@ impl<'a> RayCaster<'a> {
         }
     }
 
-    /// The lighting equation at `surf`; `ahead(light)` is the visibility of
-    /// `light` if it was traced ahead ([`RayCaster::trace_ahead`]).
+    /// The lighting equation at `surf`; `ahead(light, sample)` is the
+    /// visibility of that light sample if it was traced ahead
+    /// ([`RayCaster::trace_ahead`]).
     fn shade_hit<K: Kernel>(
         &self,
         surf: &Surface,
         pixel: u64,
         ps: u32,
         shadow_rays: &mut u64,
-        ahead: impl Fn(usize) -> Option<bool>,
+        ahead: impl Fn(usize, u32) -> Option<bool>,
     ) -> V3<f64> {
         let m = surf.material as usize;
         let at = (pixel, ps);
@@ -332,54 +344,74 @@ impl<'a> RayCaster<'a> {
     }
 
     /// Traces, as packets, the shadow rays the lighting equation is about
-    /// to ask for at `surfaces` (one per lane, `None` for a miss): for each
-    /// light that can be occluded and is not an area light (whose rays
-    /// differ per sample), from each point facing it. `[light][lane]` is
-    /// the visibility, `None` where not traced. The equation still decides
-    /// what it asks (an answer it does not ask for is unused); it is asked
-    /// the same questions, so the image and the ray counts are the same as
-    /// with one shadow ray at a time.
-    fn trace_ahead<K: Kernel>(&self, surfaces: &[Option<Surface>]) -> Vec<[Option<bool>; PACKET]> {
+    /// to ask for at `surfaces` (one per lane, `None` for a miss; lane `l`
+    /// is pixel `pixels[l]`, pixel sample `ps`): for each light that can be
+    /// occluded and each of its samples, from each point facing it.
+    /// `[light][sample][lane]` is the visibility, `None` where not traced.
+    /// The equation still decides what it asks (an answer it does not ask
+    /// for is unused); it is asked the same questions, so the image and the
+    /// ray counts are the same as with one shadow ray at a time.
+    fn trace_ahead<K: Kernel>(
+        &self,
+        surfaces: &[Option<Surface>],
+        pixels: &[u64; PACKET],
+        ps: u32,
+    ) -> Vec<Vec<[Option<bool>; PACKET]>> {
         if !K::SHADOWS || !self.packets {
             return vec![];
         }
-        let mut ahead = vec![[None; PACKET]; self.lights.len()];
-        for (li, row) in ahead.iter_mut().enumerate() {
-            if !self.plan.occludable[li] || self.lights[li].is_area() {
+        let mut ahead = vec![vec![]; self.lights.len()];
+        for (li, rows) in ahead.iter_mut().enumerate() {
+            if !self.plan.occludable[li] {
                 continue;
             }
-            let mut queries = Vec::with_capacity(PACKET);
-            let mut lanes = Vec::with_capacity(PACKET);
-            for (l, surf) in surfaces.iter().enumerate() {
-                let Some(surf) = surf else { continue };
-                if let Some((dir, dist)) = self.toward_light(surf, li) {
-                    queries.push(self.shadow_query(surf, dir, dist));
-                    lanes.push(l);
+            let light = &self.lights[li];
+            let area = K::AREA && light.is_area();
+            let count = if area { light.samples.max(1) } else { 1 };
+            for ls in 0..count {
+                let mut queries = Vec::with_capacity(PACKET);
+                let mut lanes = Vec::with_capacity(PACKET);
+                for (l, surf) in surfaces.iter().enumerate() {
+                    let Some(surf) = surf else { continue };
+                    let uv = if area {
+                        light_uv(pixels[l], ps, li, ls, light.samples)
+                    } else {
+                        [0.0; 2]
+                    };
+                    if let Some((dir, dist)) = self.toward_light(surf, li, uv) {
+                        queries.push(self.shadow_query(surf, dir, dist));
+                        lanes.push(l);
+                    }
                 }
-            }
-            if queries.len() < 2 {
-                continue;
-            }
-            let occluded = self.accel.occluded_packet(self.geometry, &queries);
-            for (k, &l) in lanes.iter().enumerate() {
-                row[l] = Some(occluded & (1 << k) == 0);
+                let mut row = [None; PACKET];
+                if queries.len() >= 2 {
+                    let occluded = self.accel.occluded_packet(self.geometry, &queries);
+                    for (k, &l) in lanes.iter().enumerate() {
+                        row[l] = Some(occluded & (1 << k) == 0);
+                    }
+                }
+                rows.push(row);
             }
         }
         ahead
     }
 
-    /// The unit direction and distance from `surf` to light `li`, computed
-    /// as the lighting equation computes them, if `surf` faces the light
-    /// (else the equation asks nothing: both terms need N.L > 0).
-    fn toward_light(&self, surf: &Surface, li: usize) -> Option<(DVec3, f64)> {
-        fn toward<R: Real>(sp: &ShadingPoint<f64>, light: &Light<R>) -> Option<(DVec3, f64)> {
-            let inc = light.incident(sp.p.cast(), [R::zero(); 2]);
+    /// The unit direction and distance from `surf` to sample `uv` of light
+    /// `li`, computed as the lighting equation computes them, if `surf`
+    /// faces it (else the equation asks nothing: both terms need N.L > 0).
+    fn toward_light(&self, surf: &Surface, li: usize, uv: [f64; 2]) -> Option<(DVec3, f64)> {
+        fn toward<R: Real>(
+            sp: &ShadingPoint<f64>,
+            light: &Light<R>,
+            uv: [f64; 2],
+        ) -> Option<(DVec3, f64)> {
+            let inc = light.incident(sp.p.cast(), uv.map(R::of));
             (sp.n.cast::<R>().dot(inc.dir) > R::zero())
                 .then(|| (DVec3::from(inc.dir.to_f64()), inc.dist.to_f64()))
         }
         match self.precision {
-            Precision::F64 => toward(&surf.sp, &self.lights[li]),
-            Precision::F32 => toward(&surf.sp, &self.lights_f32[li]),
+            Precision::F64 => toward(&surf.sp, &self.lights[li], uv),
+            Precision::F32 => toward(&surf.sp, &self.lights_f32[li], uv),
         }
     }
 
@@ -392,7 +424,7 @@ impl<'a> RayCaster<'a> {
         material: &Material<R>,
         (pixel, ps): (u64, u32),
         shadow_rays: &mut u64,
-        ahead: impl Fn(usize) -> Option<bool>,
+        ahead: impl Fn(usize, u32) -> Option<bool>,
     ) -> V3<R> {
         let sp = ShadingPoint {
             p: surf.sp.p.cast(),
@@ -409,12 +441,12 @@ impl<'a> RayCaster<'a> {
             material,
             &env,
             |li, s| light_uv(pixel, ps, li, s, lights[li].samples).map(R::of),
-            |li, inc| {
+            |li, ls, inc| {
                 if !self.plan.occludable[li] {
                     return R::one();
                 }
                 *shadow_rays += 1;
-                let visible = ahead(li).unwrap_or_else(|| {
+                let visible = ahead(li, ls).unwrap_or_else(|| {
                     let l = DVec3::from(inc.dir.to_f64());
                     let (ray, t_min, t_max, skip) = self.shadow_query(surf, l, inc.dist.to_f64());
                     !self.accel.occluded(self.geometry, &ray, t_min, t_max, skip)

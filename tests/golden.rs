@@ -128,9 +128,13 @@ fn packets_give_the_bits_of_one_ray_at_a_time() {
             ..RenderOptions::default()
         },
     ];
-    let mut shadow_rays = 0;
+    let (mut shadow_rays, mut large) = (0, 0);
+    // Tessellated, the spheres give most scenes thousands of triangles, so
+    // that packets are used (below 256 triangles a render traces single
+    // rays either way).
     for scene in reference_scenes() {
-        let prepared = Prepared::load(&scene, false).unwrap();
+        let prepared = Prepared::load(&scene, true).unwrap();
+        large += (prepared.geometry.triangles.len() >= 256) as u32;
         for options in &variants {
             let (packets, a) = prepared.render(options, &|_| {});
             let single = RenderOptions {
@@ -145,6 +149,7 @@ fn packets_give_the_bits_of_one_ray_at_a_time() {
         }
     }
     assert!(shadow_rays > 100_000, "{shadow_rays}");
+    assert!(large >= 6, "only {large} scenes are traced in packets");
 }
 
 fn bits(f: &Film) -> Vec<u32> {

@@ -436,7 +436,7 @@ fn light_f32(s: &Scene, p: DVec3, n: DVec3, material: u32) -> [f32; 3] {
         &m,
         &env,
         |li, k| light_sample_uv(li, k, lights[li].samples).map(|x| x as f32),
-        |_, _| 1.0,
+        |_, _, _| 1.0,
     );
     [c.x, c.y, c.z]
 }

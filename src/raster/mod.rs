@@ -130,7 +130,7 @@ fn shade_kernel<K: Kernel>(r: &Rasterizer, sp: &ShadingPoint<f32>, material: u32
         &r.materials[material as usize],
         &env,
         |li, s| r.light_uv[li][s as usize],
-        |_, _| 1.0,
+        |_, _, _| 1.0,
     )
 }
 
