@@ -229,6 +229,7 @@ impl Accel {
     /// The f32 ray of `ray` for the conservative traversal over
     /// (`t_min`, `t_max`), widened by the slack of its f32 distances, and
     /// that slack.
+    #[inline]
     fn f32_ray(&self, ray: &Ray64, t_min: f64, t_max: f64) -> (Ray32, f32) {
         let dir = ray.dir.as_vec3();
         let slack =
@@ -243,6 +244,7 @@ impl Accel {
     }
 
     /// [`Accel::f32_ray`] prepared for the conservative test.
+    #[inline]
     fn prep(&self, ray: &Ray64, t_min: f64, t_max: f64) -> (Prep, f32) {
         let (r, slack) = self.f32_ray(ray, t_min, t_max);
         (Prep::new(&r).with_error(self.reach), slack)
