@@ -21,8 +21,10 @@ mod avx2;
 mod batch;
 mod collapse;
 #[cfg(target_arch = "x86_64")]
-pub mod packet;
+mod packet;
 mod scalar;
+#[cfg(target_arch = "x86_64")]
+mod watertight;
 
 pub use batch::{coherent, Hit32};
 pub use collapse::Costs;
@@ -235,8 +237,8 @@ impl Wide {
     }
 
     /// Closest hits of up to [`PACKET`] rays traced together: fastest for
-    /// rays that go the same way (see [`packet`](self)); any rays are
-    /// answered as [`Wide::closest`] would.
+    /// rays that go the same way (the packet traversal of
+    /// `wide/packet.rs`); any rays are answered as [`Wide::closest`] would.
     pub fn closest_packet(&self, rays: &[Ray32], out: &mut [Hit32]) {
         assert!(
             rays.len() <= PACKET && rays.len() == out.len(),

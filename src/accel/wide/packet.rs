@@ -20,9 +20,10 @@
 use std::arch::x86_64::*;
 
 use super::avx2::Avx2;
+use super::watertight::{self, RayLanes};
 use super::{
     is_leaf, leaf_range, push_any_order, sort_far_to_near, subtree_closest, subtree_occluded,
-    Kernels, Prep, Ray32, Wide, EDGE_REL, PREP_ERROR_SCALE, PREP_TINY, STACK,
+    Kernels, Prep, Ray32, Wide, PREP_ERROR_SCALE, PREP_TINY, STACK,
 };
 
 /// Rays in a packet: one per lane of a 256-bit vector.
@@ -337,8 +338,8 @@ unsafe fn child(n: &super::Node8, slot: usize, p: &Packet, tfar: __m256) -> u32 
 }
 
 /// One triangle (lane `l` of block `b`) against the packet: the lanes that
-/// hit it within (`tmin`, `tfar`) and their distances. The arithmetic is
-/// the single-ray `tri4`'s, lane for lane.
+/// hit it within (`tmin`, `tfar`) and their distances, by the single-ray
+/// kernel's test ([`watertight::test`]) on eight rays.
 #[inline]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn triangle<const C: bool>(
@@ -348,84 +349,21 @@ unsafe fn triangle<const C: bool>(
     tfar: __m256,
 ) -> (u32, __m256) {
     let [kx, ky, kz] = p.k;
-    let [sx, sy, sz] = p.shear;
-    let vertex = |i: usize| {
-        let x = _mm256_sub_ps(_mm256_set1_ps(b.v[i][kx][l]), p.org[0]);
-        let y = _mm256_sub_ps(_mm256_set1_ps(b.v[i][ky][l]), p.org[1]);
-        let z = _mm256_sub_ps(_mm256_set1_ps(b.v[i][kz][l]), p.org[2]);
-        (
-            _mm256_fnmadd_ps(sx, z, x),
-            _mm256_fnmadd_ps(sy, z, y),
-            _mm256_mul_ps(sz, z),
-        )
+    // (Literal arrays: built with `map`, they went through memory.)
+    let at = |i: usize, axis: usize| _mm256_set1_ps(b.v[i][axis][l]);
+    let v = [
+        [at(0, kx), at(0, ky), at(0, kz)],
+        [at(1, kx), at(1, ky), at(1, kz)],
+        [at(2, kx), at(2, ky), at(2, kz)],
+    ];
+    let ray = RayLanes {
+        org: p.org,
+        shear: p.shear,
+        tmin: p.tmin,
+        tmax: tfar,
+        delta: p.delta,
     };
-    let (ax, ay, az) = vertex(0);
-    let (bx, by, bz) = vertex(1);
-    let (cx, cy, cz) = vertex(2);
-    let u = _mm256_sub_ps(_mm256_mul_ps(cx, by), _mm256_mul_ps(cy, bx));
-    let v = _mm256_sub_ps(_mm256_mul_ps(ax, cy), _mm256_mul_ps(ay, cx));
-    let w = _mm256_sub_ps(_mm256_mul_ps(bx, ay), _mm256_mul_ps(by, ax));
-    let signbit = _mm256_set1_ps(-0.0);
-    let det = _mm256_add_ps(_mm256_add_ps(u, v), w);
-    let (eu, ev, ew) = if C {
-        let abs = |x| _mm256_andnot_ps(signbit, x);
-        let ma = _mm256_add_ps(abs(ax), abs(ay));
-        let mb = _mm256_add_ps(abs(bx), abs(by));
-        let mc = _mm256_add_ps(abs(cx), abs(cy));
-        let g = _mm256_set1_ps(EDGE_REL);
-        let e = |m: __m256, n: __m256| {
-            _mm256_fmadd_ps(
-                p.delta,
-                _mm256_add_ps(m, n),
-                _mm256_mul_ps(g, _mm256_mul_ps(m, n)),
-            )
-        };
-        (e(mb, mc), e(mc, ma), e(ma, mb))
-    } else {
-        let z = _mm256_setzero_ps();
-        (z, z, z)
-    };
-    let lt = |a, b| _mm256_cmp_ps::<_CMP_LT_OQ>(a, b);
-    let neg = _mm256_or_ps(
-        _mm256_or_ps(
-            lt(u, _mm256_xor_ps(eu, signbit)),
-            lt(v, _mm256_xor_ps(ev, signbit)),
-        ),
-        lt(w, _mm256_xor_ps(ew, signbit)),
-    );
-    let pos = _mm256_or_ps(_mm256_or_ps(lt(eu, u), lt(ev, v)), lt(ew, w));
-    let outside = _mm256_and_ps(neg, pos);
-    if _mm256_movemask_ps(outside) == 0xff {
-        return (0, _mm256_setzero_ps());
-    }
-    let tt = _mm256_add_ps(
-        _mm256_add_ps(_mm256_mul_ps(u, az), _mm256_mul_ps(v, bz)),
-        _mm256_mul_ps(w, cz),
-    );
-    let sign = _mm256_and_ps(det, signbit);
-    let ts = _mm256_xor_ps(tt, sign);
-    let adet = _mm256_xor_ps(det, sign);
-    let in_range = _mm256_and_ps(
-        lt(_mm256_mul_ps(p.tmin, adet), ts),
-        lt(ts, _mm256_mul_ps(tfar, adet)),
-    );
-    let uncertain = if C {
-        _mm256_cmp_ps::<_CMP_LE_OQ>(adet, _mm256_add_ps(_mm256_add_ps(eu, ev), ew))
-    } else {
-        _mm256_setzero_ps()
-    };
-    let hit = _mm256_andnot_ps(outside, _mm256_or_ps(in_range, uncertain));
-    let mask = _mm256_movemask_ps(hit) as u32;
-    if mask == 0 {
-        return (0, _mm256_setzero_ps());
-    }
-    let q = _mm256_div_ps(tt, det);
-    let q = if C {
-        _mm256_blendv_ps(q, p.tmin, uncertain)
-    } else {
-        q
-    };
-    (mask, q)
+    watertight::test::<__m256, C>(v, &ray)
 }
 
 /// Lanes of block `b` holding distinct triangles (unused lanes repeat the
