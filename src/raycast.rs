@@ -104,6 +104,13 @@ pub struct RayCaster<'a> {
     packets: bool,
 }
 
+/// A shadow-ray query: the ray, its range, and the primitive it must not
+/// see.
+type ShadowQuery = (Ray64, f64, f64, Option<Prim>);
+
+/// Visibility traced ahead of shading, `[light][sample][lane]`.
+type Ahead = Vec<Vec<[Option<bool>; PACKET]>>;
+
 /// Scenes with fewer triangles are traced one ray at a time: a packet
 /// saves traversal work, and a tree this small (or one of analytic
 /// spheres, whose obvhs traversal is per ray anyway) has little to save;
@@ -190,10 +197,12 @@ impl<'a> RayCaster<'a> {
                 let (x0, y0) = ((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
                 let mut shadows = 0;
                 let mut out = Vec::with_capacity((TILE * TILE) as usize);
+                let mut ahead = Ahead::new();
                 let x1 = (x0 + TILE).min(w);
                 for y in y0..(y0 + TILE).min(h) {
                     for x in (x0..x1).step_by(PACKET) {
-                        self.pixels::<K>(x..(x + PACKET as u32).min(x1), y, &mut shadows, &mut out);
+                        let xs = x..(x + PACKET as u32).min(x1);
+                        self.pixels::<K>(xs, y, &mut shadows, &mut ahead, &mut out);
                     }
                 }
                 shadow_rays.fetch_add(shadows, Ordering::Relaxed);
@@ -224,6 +233,7 @@ impl<'a> RayCaster<'a> {
         xs: std::ops::Range<u32>,
         y: u32,
         shadow_rays: &mut u64,
+        ahead: &mut Ahead,
         out: &mut Vec<([f32; 3], f32)>,
     ) {
         let cam = &self.scene.camera;
@@ -251,7 +261,7 @@ impl<'a> RayCaster<'a> {
             let surfaces: [Option<Surface>; PACKET] =
                 std::array::from_fn(|l| found[l].map(|hit| self.surface(&rays[l].0, &hit)));
             let pixels: [u64; PACKET] = std::array::from_fn(|l| pixel(xs.start + l as u32));
-            let ahead = self.trace_ahead::<K>(&surfaces[..n], &pixels, s);
+            self.trace_ahead::<K>(&surfaces[..n], &pixels, s, ahead);
             for (l, x) in xs.clone().enumerate() {
                 sum[l] = sum[l]
                     + match &surfaces[l] {
@@ -347,7 +357,8 @@ impl<'a> RayCaster<'a> {
     /// to ask for at `surfaces` (one per lane, `None` for a miss; lane `l`
     /// is pixel `pixels[l]`, pixel sample `ps`): for each light that can be
     /// occluded and each of its samples, from each point facing it.
-    /// `[light][sample][lane]` is the visibility, `None` where not traced.
+    /// `ahead[light][sample][lane]` becomes the visibility, `None` where
+    /// not traced (`ahead` is scratch kept between calls).
     /// The equation still decides what it asks (an answer it does not ask
     /// for is unused); it is asked the same questions, so the image and the
     /// ray counts are the same as with one shadow ray at a time.
@@ -356,11 +367,15 @@ impl<'a> RayCaster<'a> {
         surfaces: &[Option<Surface>],
         pixels: &[u64; PACKET],
         ps: u32,
-    ) -> Vec<Vec<[Option<bool>; PACKET]>> {
-        if !K::SHADOWS || !self.packets {
-            return vec![];
+        ahead: &mut Ahead,
+    ) {
+        ahead.resize_with(self.lights.len(), Vec::new);
+        for rows in ahead.iter_mut() {
+            rows.clear();
         }
-        let mut ahead = vec![vec![]; self.lights.len()];
+        if !K::SHADOWS || !self.packets {
+            return;
+        }
         for (li, rows) in ahead.iter_mut().enumerate() {
             if !self.plan.occludable[li] {
                 continue;
@@ -369,31 +384,38 @@ impl<'a> RayCaster<'a> {
             let area = K::AREA && light.is_area();
             let count = if area { light.samples.max(1) } else { 1 };
             for ls in 0..count {
-                let mut queries = Vec::with_capacity(PACKET);
-                let mut lanes = Vec::with_capacity(PACKET);
-                for (l, surf) in surfaces.iter().enumerate() {
-                    let Some(surf) = surf else { continue };
+                let query = |l: usize| {
+                    let surf = surfaces.get(l)?.as_ref()?;
                     let uv = if area {
                         light_uv(pixels[l], ps, li, ls, light.samples)
                     } else {
                         [0.0; 2]
                     };
-                    if let Some((dir, dist)) = self.toward_light(surf, li, uv) {
-                        queries.push(self.shadow_query(surf, dir, dist));
-                        lanes.push(l);
+                    let (dir, dist) = self.toward_light(surf, li, uv)?;
+                    Some(self.shadow_query(surf, dir, dist))
+                };
+                let found: [Option<ShadowQuery>; PACKET] = std::array::from_fn(query);
+                let mut lanes = [0; PACKET];
+                let mut n = 0;
+                for (l, q) in found.iter().enumerate() {
+                    if q.is_some() {
+                        lanes[n] = l;
+                        n += 1;
                     }
                 }
                 let mut row = [None; PACKET];
-                if queries.len() >= 2 {
-                    let occluded = self.accel.occluded_packet(self.geometry, &queries);
-                    for (k, &l) in lanes.iter().enumerate() {
+                if n >= 2 {
+                    let queries: [ShadowQuery; PACKET] = std::array::from_fn(|k| {
+                        found[lanes[k.min(n - 1)]].expect("`lanes` holds lanes with a query")
+                    });
+                    let occluded = self.accel.occluded_packet(self.geometry, &queries[..n]);
+                    for (k, &l) in lanes[..n].iter().enumerate() {
                         row[l] = Some(occluded & (1 << k) == 0);
                     }
                 }
                 rows.push(row);
             }
         }
-        ahead
     }
 
     /// The unit direction and distance from `surf` to sample `uv` of light
@@ -463,7 +485,7 @@ impl<'a> RayCaster<'a> {
     /// The shadow-ray query from the surface along the unit `l` to the
     /// light at distance `dist`: the offset ray, its range, and the
     /// primitive it must not see.
-    fn shadow_query(&self, surf: &Surface, l: DVec3, dist: f64) -> (Ray64, f64, f64, Option<Prim>) {
+    fn shadow_query(&self, surf: &Surface, l: DVec3, dist: f64) -> ShadowQuery {
         let ng = surf.ng_toward_viewer;
         let side = if ng.dot(l) >= 0.0 { ng } else { -ng };
         let origin = offset_origin(surf.shadow_from, side);
