@@ -11,8 +11,9 @@
 //! rays would not have done alone.
 //!
 //! Each lane runs exactly the arithmetic of the single-ray AVX2 kernels
-//! (the same box planes, the same fused shear, the same edge functions and
-//! division), so a lane's hit, and its `t`, are the single ray's. The
+//! (the same box planes, and the one watertight test of `watertight.rs`
+//! on eight rays instead of four triangles), so a lane's hit, and its `t`,
+//! are the single ray's. The
 //! watertight test's axis permutation must be the same for all lanes:
 //! [`Packet::new`] refuses mixed packets, which the caller traces ray by
 //! ray.
