@@ -95,10 +95,10 @@ impl Wide {
     }
 }
 
-/// True if `rays` point within a few degrees of one another (cosine of
-/// [`COHERENT_COS`]): camera rays of neighbouring pixels, shadow rays from
-/// neighbouring points toward one light. Their packet visits little more
-/// than each ray would alone.
+/// True if `rays` point within a few degrees of one another (their cosines
+/// to the first are at least 0.99, about 8 degrees): camera rays of
+/// neighbouring pixels, shadow rays from neighbouring points toward one
+/// light. Their packet visits little more than each ray would alone.
 pub fn coherent(rays: &[Ray32]) -> bool {
     let Some(first) = rays.first() else {
         return false;
