@@ -177,6 +177,78 @@ impl Film {
     }
 }
 
+/// What an image could not hold as computed: the lighting equation's NaNs
+/// (written as 0) and magnitudes beyond f32's range, infinities included
+/// (written as `±f32::MAX`). Every value a renderer puts into a [`Film`]
+/// passes through [`Repairs::store`], so these counts are the honest record
+/// of what the written image hides; a correct render has `nan_values == 0`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct Repairs {
+    /// Channel values that were NaN.
+    pub nan_values: u64,
+    /// Channel values that were infinite or beyond `±f32::MAX`.
+    pub saturated_values: u64,
+    /// The first pixel (row-major from the top-left) that held a NaN, as
+    /// `(x, y)`.
+    pub first_nan: Option<(u32, u32)>,
+}
+
+impl Repairs {
+    /// The image value for `v`, computed at pixel `(x, y)`: NaN becomes 0
+    /// and anything beyond f32's range `±f32::MAX`, each counted.
+    #[inline]
+    pub fn store(&mut self, v: f64, (x, y): (u32, u32)) -> f32 {
+        // Under the fuzzer a NaN is a finding to stop at, not to count.
+        #[cfg(fuzzing)]
+        assert!(!v.is_nan(), "a NaN pixel value at ({x}, {y})");
+        if v.is_nan() {
+            self.nan_values += 1;
+            self.note_nan((x, y));
+            0.0
+        } else if v.abs() > f32::MAX as f64 {
+            self.saturated_values += 1;
+            v.clamp(-f32::MAX as f64, f32::MAX as f64) as f32
+        } else {
+            v as f32
+        }
+    }
+
+    /// [`Repairs::store`] for the three channels of a colour.
+    #[inline]
+    pub fn store_rgb(&mut self, c: [f64; 3], at: (u32, u32)) -> [f32; 3] {
+        c.map(|v| self.store(v, at))
+    }
+
+    /// Adds `other`'s counts; the first NaN is the earlier of the two, so
+    /// the result does not depend on the order parts are merged.
+    pub fn merge(&mut self, other: &Repairs) {
+        self.nan_values += other.nan_values;
+        self.saturated_values += other.saturated_values;
+        if let Some(at) = other.first_nan {
+            self.note_nan(at);
+        }
+    }
+
+    /// Keeps `(x, y)` as the first NaN if it comes before the one kept.
+    fn note_nan(&mut self, (x, y): (u32, u32)) {
+        if self.first_nan.is_none_or(|(fx, fy)| (y, x) < (fy, fx)) {
+            self.first_nan = Some((x, y));
+        }
+    }
+
+    /// A warning for stderr when NaN was found, naming the count and the
+    /// first pixel.
+    pub fn warning(&self) -> Option<String> {
+        let (x, y) = self.first_nan?;
+        Some(format!(
+            "the lighting equation produced {} NaN channel value{} (written as 0), \
+             the first at pixel ({x}, {y})",
+            self.nan_values,
+            if self.nan_values == 1 { "" } else { "s" }
+        ))
+    }
+}
+
 /// The PNG encoding of one channel value.
 pub fn to_u8(v: f32, srgb: bool) -> u8 {
     let v = if v.is_nan() { 0.0 } else { v.clamp(0.0, 1.0) };

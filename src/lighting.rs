@@ -196,6 +196,12 @@ pub type General = Terms<true, true, true, true, true>;
 /// is 0 but for area lights) and is called only
 /// where the unshadowed contribution is non-zero, so no shadow ray is wasted
 /// on a light that cannot contribute.
+///
+/// The result is the equation's own value: it may be infinite where the
+/// products overflow `R` (light intensities are held at `R::MAX`, so a zero
+/// coefficient still gives 0, never `inf * 0`), and for validated input it
+/// is never NaN. Whoever stores it into an image repairs and counts what the
+/// image cannot hold ([`crate::film::Repairs`]).
 pub fn shade<R: Real>(
     sp: &ShadingPoint<R>,
     m: &Material<R>,
@@ -242,20 +248,8 @@ pub fn shade_with<R: Real, K: Kernel>(
         }
         color = color + sum / R::of(count as f64);
     }
-    saturate(color)
-}
-
-/// Replaces infinities (from saturated intensities) with `R::MAX`; the
-/// equation never produces NaN from finite, validated input.
-pub fn saturate<R: Real>(c: V3<R>) -> V3<R> {
-    c.map(|x| {
-        // Under the fuzzer a NaN is a finding, not something to mask.
-        #[cfg(fuzzing)]
-        assert!(!x.is_nan(), "the lighting equation produced NaN");
-        if x.is_nan() {
-            R::zero()
-        } else {
-            x.min(R::max_value())
-        }
-    })
+    // Not saturated here: a value beyond the image's range (or a NaN, which
+    // validated input never gives) is repaired and counted where it is
+    // stored ([`crate::film::Repairs`]).
+    color
 }

@@ -272,11 +272,15 @@ struct RasterArgs {
 fn main() -> ExitCode {
     // Like other Unix filters, end quietly when the reader of stdout goes
     // away (`phongref ... | head`) instead of panicking in println!.
+    // A file-size limit (`ulimit -f`) would kill the process mid-write with
+    // SIGXFSZ; ignored, the write fails with EFBIG instead, which is an I/O
+    // error like any other: the temporary file is removed, exit status 2.
     #[cfg(target_os = "linux")]
-    // SAFETY: restoring the default disposition of SIGPIPE before any thread
-    // starts has no other effect.
+    // SAFETY: setting the dispositions of SIGPIPE and SIGXFSZ before any
+    // thread starts has no other effect.
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
     }
     let cli = Cli::parse_from(arguments());
     let result = match cli.command {
@@ -465,6 +469,7 @@ fn render(args: RenderArgs) -> Result<()> {
     }
     let rays = stats.primary_rays + stats.shadow_rays;
     let mrays = rays as f64 / render_s.max(1e-9) / 1e6;
+    warn_repairs(&stats.repairs);
     if args.out.json {
         println!(
             "{}",
@@ -476,6 +481,8 @@ fn render(args: RenderArgs) -> Result<()> {
                 "shadow_rays": stats.shadow_rays,
                 "mrays": mrays,
                 "threads": threads,
+                "nan_values": stats.repairs.nan_values,
+                "saturated_values": stats.repairs.saturated_values,
             })
         );
     } else {
@@ -494,6 +501,13 @@ fn render(args: RenderArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// Warns on stderr when the lighting equation produced NaN.
+fn warn_repairs(repairs: &phongref::film::Repairs) {
+    if let Some(warning) = repairs.warning() {
+        eprintln!("phongref: warning: {warning}");
+    }
 }
 
 /// The idiff thresholds asked for, if any idiff option was given.
@@ -624,6 +638,7 @@ fn raster(args: RasterArgs) -> Result<()> {
     if let Some(png) = &png {
         run.film.write_png(png, args.out.srgb)?;
     }
+    warn_repairs(&run.stats.repairs);
     if args.out.json {
         println!(
             "{}",
@@ -634,6 +649,8 @@ fn raster(args: RasterArgs) -> Result<()> {
                 "load_s": run.load_s,
                 "frame_ms": run.frame_ms,
                 "threads": threads,
+                "nan_values": run.stats.repairs.nan_values,
+                "saturated_values": run.stats.repairs.saturated_values,
             })
         );
     } else {

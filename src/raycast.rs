@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use crate::accel::wide::PACKET;
 use crate::accel::{offset_origin, Accel, Hit, Prim, Ray64};
 use crate::camera::Frame;
-use crate::film::Film;
+use crate::film::{Film, Repairs};
 use crate::geometry::Geometry;
 use crate::light::Light;
 use crate::lighting::{shade_with, Environment, Kernel, Material, ShadingPoint};
@@ -83,6 +83,8 @@ pub struct RenderStats {
     pub primary_rays: u64,
     /// Shadow rays traced.
     pub shadow_rays: u64,
+    /// What the image could not hold as computed (NaN, overflow).
+    pub repairs: Repairs,
 }
 
 /// A scene ready to ray-cast: geometry and its BVH.
@@ -102,6 +104,21 @@ pub struct RayCaster<'a> {
     /// Trace camera rays and shadow rays in packets (where the scene has
     /// [`PACKET_TRIANGLES`] triangles or more).
     packets: bool,
+}
+
+/// Colour and coverage per pixel of a tile, in its row-major order.
+type TilePixels = Vec<([f32; 3], f32)>;
+
+/// What the pixels of one tile accumulate.
+struct TileState<'t> {
+    /// Shadow rays traced.
+    shadow_rays: &'t mut u64,
+    /// Scratch for [`RayCaster::trace_ahead`].
+    ahead: &'t mut Ahead,
+    /// What the stored values needed.
+    repairs: &'t mut Repairs,
+    /// The tile's pixels so far.
+    out: &'t mut TilePixels,
 }
 
 /// A shadow-ray query: the ray, its range, and the primitive it must not
@@ -191,27 +208,36 @@ impl<'a> RayCaster<'a> {
         let tiles_x = w.div_ceil(TILE);
         let tiles = (tiles_x * h.div_ceil(TILE)) as usize;
         let shadow_rays = AtomicU64::new(0);
-        let results: Vec<Vec<([f32; 3], f32)>> = (0..tiles)
+        let results: Vec<(TilePixels, Repairs)> = (0..tiles)
             .into_par_iter()
             .map(|t| {
                 let (x0, y0) = ((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
                 let mut shadows = 0;
                 let mut out = Vec::with_capacity((TILE * TILE) as usize);
+                let mut repairs = Repairs::default();
                 let mut ahead = Ahead::new();
                 let x1 = (x0 + TILE).min(w);
                 for y in y0..(y0 + TILE).min(h) {
                     for x in (x0..x1).step_by(PACKET) {
                         let xs = x..(x + PACKET as u32).min(x1);
-                        self.pixels::<K>(xs, y, &mut shadows, &mut ahead, &mut out);
+                        let mut tile = TileState {
+                            shadow_rays: &mut shadows,
+                            ahead: &mut ahead,
+                            repairs: &mut repairs,
+                            out: &mut out,
+                        };
+                        self.pixels::<K>(xs, y, &mut tile);
                     }
                 }
                 shadow_rays.fetch_add(shadows, Ordering::Relaxed);
                 progress(out.len() as u64);
-                out
+                (out, repairs)
             })
             .collect();
         let mut film = Film::new(w, h);
-        for (t, tile) in results.into_iter().enumerate() {
+        let mut repairs = Repairs::default();
+        for (t, (tile, tile_repairs)) in results.into_iter().enumerate() {
+            repairs.merge(&tile_repairs);
             let (x0, y0) = ((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
             let tw = (x0 + TILE).min(w) - x0;
             for (k, (rgb, a)) in tile.into_iter().enumerate() {
@@ -221,21 +247,15 @@ impl<'a> RayCaster<'a> {
         let stats = RenderStats {
             primary_rays: w as u64 * h as u64 * self.spp as u64,
             shadow_rays: shadow_rays.into_inner(),
+            repairs,
         };
         (film, stats)
     }
 
     /// Pixels `xs` (at most [`PACKET`]) of row `y`: the box-filtered mean
-    /// of each one's samples, and its coverage, appended to `out`. Sample
-    /// `s` of all the pixels is traced as one packet.
-    fn pixels<K: Kernel>(
-        &self,
-        xs: std::ops::Range<u32>,
-        y: u32,
-        shadow_rays: &mut u64,
-        ahead: &mut Ahead,
-        out: &mut Vec<([f32; 3], f32)>,
-    ) {
+    /// of each one's samples, and its coverage, appended to `tile.out`.
+    /// Sample `s` of all the pixels is traced as one packet.
+    fn pixels<K: Kernel>(&self, xs: std::ops::Range<u32>, y: u32, tile: &mut TileState) {
         let cam = &self.scene.camera;
         let frame = &self.frame;
         let n = xs.len();
@@ -261,6 +281,7 @@ impl<'a> RayCaster<'a> {
             let surfaces: [Option<Surface>; PACKET] =
                 std::array::from_fn(|l| found[l].map(|hit| self.surface(&rays[l].0, &hit)));
             let pixels: [u64; PACKET] = std::array::from_fn(|l| pixel(xs.start + l as u32));
+            let ahead = &mut *tile.ahead;
             self.trace_ahead::<K>(&surfaces[..n], &pixels, s, ahead);
             for (l, x) in xs.clone().enumerate() {
                 sum[l] = sum[l]
@@ -270,15 +291,16 @@ impl<'a> RayCaster<'a> {
                             let ahead = |li: usize, ls: u32| {
                                 ahead.get(li)?.get(ls as usize).and_then(|lanes| lanes[l])
                             };
-                            self.shade_hit::<K>(surf, pixel(x), s, shadow_rays, ahead)
+                            self.shade_hit::<K>(surf, pixel(x), s, tile.shadow_rays, ahead)
                         }
                         None => self.scene.render.background,
                     };
             }
         }
-        for l in 0..n {
+        for (l, x) in xs.enumerate() {
             let c = sum[l] / self.spp as f64;
-            out.push((c.to_f64().map(to_f32), hits[l] as f32 / self.spp as f32));
+            let rgb = tile.repairs.store_rgb(c.to_f64(), (x, y));
+            tile.out.push((rgb, hits[l] as f32 / self.spp as f32));
         }
     }
 
@@ -545,16 +567,4 @@ fn hanika_lift(tri: &crate::geometry::Triangle, bary: [f64; 3], p: DVec3, flip: 
         lifted -= n * (below * weight);
     }
     lifted
-}
-
-/// Rounds to f32, saturating at the largest finite f32 (EXR receives no
-/// infinities).
-pub fn to_f32(v: f64) -> f32 {
-    #[cfg(fuzzing)]
-    assert!(!v.is_nan(), "a NaN pixel value");
-    if v.is_nan() {
-        0.0
-    } else {
-        v.clamp(-f32::MAX as f64, f32::MAX as f64) as f32
-    }
 }

@@ -293,35 +293,82 @@ fn outputs_never_overwrite_inputs_and_failures_leave_existing_files_alone() {
     assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
 }
 
+/// A write that fails part-way (here: the file-size limit, RLIMIT_FSIZE,
+/// far below the EXR's size, so the kernel refuses the write after some
+/// bytes are out) is an I/O error: exit 2 with the path and the reason, the
+/// file that was there before byte-for-byte unchanged, no temporary file
+/// left. A plain write into the destination would have truncated it.
+#[cfg(target_os = "linux")]
 #[test]
-fn an_interrupted_render_leaves_the_previous_output_untouched() {
+fn a_write_cut_short_by_a_file_size_limit_leaves_the_previous_file() {
+    use std::os::unix::process::CommandExt;
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    // Big enough to take a while: 2048 x 2048 at 16 samples per pixel.
-    let slow = GOOD
-        .replace("width = 16", "width = 2048")
-        .replace("height = 16", "height = 2048")
-        .replace("[[light]]", "[render]\nsamples_per_pixel = 16\n\n[[light]]");
-    std::fs::write(d.join("slow.toml"), slow).unwrap();
+    let big = GOOD
+        .replace("width = 16", "width = 256")
+        .replace("height = 16", "height = 256");
+    std::fs::write(d.join("big.toml"), big).unwrap();
     let out = d.join("o.exr");
-    std::fs::write(&out, b"previous").unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_phongref"))
-        .args([
-            "render",
-            d.join("slow.toml").to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-        ])
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(300));
-    child.kill().unwrap();
-    let status = child.wait().unwrap();
+    let previous: Vec<u8> = (0..=255u8).cycle().take(3000).collect();
+    std::fs::write(&out, &previous).unwrap();
+    // Unlimited, the EXR is far larger than the limit below.
+    let free = d.join("free.exr");
+    let (code, _) = phongref(&[
+        "render",
+        d.join("big.toml").to_str().unwrap(),
+        "-o",
+        free.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0);
+    let size = std::fs::metadata(&free).unwrap().len();
+    std::fs::remove_file(&free).unwrap();
+    const LIMIT: u64 = 4 * 1024;
     assert!(
-        !status.success(),
-        "the render was still running when killed"
+        size > 4 * LIMIT,
+        "the EXR ({size} bytes) must exceed the limit"
     );
-    assert_eq!(std::fs::read(&out).unwrap(), b"previous");
+    let mut command = Command::new(env!("CARGO_BIN_EXE_phongref"));
+    command.args([
+        "render",
+        d.join("big.toml").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    // SAFETY: setrlimit is async-signal-safe; nothing else runs between
+    // fork and exec.
+    unsafe {
+        command.pre_exec(|| {
+            let limit = libc::rlimit {
+                rlim_cur: LIMIT,
+                rlim_max: LIMIT,
+            };
+            match libc::setrlimit(libc::RLIMIT_FSIZE, &limit) {
+                0 => Ok(()),
+                _ => Err(std::io::Error::last_os_error()),
+            }
+        });
+    }
+    let result = command.output().unwrap();
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert_eq!(result.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("o.exr") && stderr.contains("too large"),
+        "{stderr}"
+    );
+    assert_eq!(
+        std::fs::read(&out).unwrap(),
+        previous,
+        "the previous file changed"
+    );
+    let names: Vec<String> = std::fs::read_dir(d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+        .collect();
+    let mut expected = vec!["big.toml".to_string(), "o.exr".to_string()];
+    let mut names_sorted = names.clone();
+    names_sorted.sort();
+    expected.sort();
+    assert_eq!(names_sorted, expected, "temporary files left");
 }
 
 #[test]
@@ -513,7 +560,7 @@ fn large_coordinates_build_a_bvh_in_debug_builds() {
     let src = GOOD.replace("shape = \"sphere\"", "mesh = \"m.obj\"");
     let scene = Scene::from_source(&dir.path().join("s.toml"), &src).unwrap();
     let prepared = phongref::pipeline::Prepared::from_scene(scene, false, 0.0);
-    let (film, _) = prepared.render(&Default::default(), &|_| {});
-    assert!(film.rgb.iter().all(|v| v.is_finite()));
+    let (film, stats) = prepared.render(&Default::default(), &|_| {});
+    assert_eq!(stats.repairs.nan_values, 0);
     assert!(film.alpha.iter().any(|&a| a > 0.0), "the mesh is seen");
 }

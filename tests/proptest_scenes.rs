@@ -121,8 +121,8 @@ proptest! {
         let prepared = Prepared::from_scene(scene, false, 0.0);
         for precision in [Precision::F64, Precision::F32] {
             let options = RenderOptions { precision, ..RenderOptions::default() };
-            let (film, _) = prepared.render(&options, &|_| {});
-            prop_assert!(film.rgb.iter().all(|v| v.is_finite()), "non-finite pixel in\n{}", src);
+            let (film, stats) = prepared.render(&options, &|_| {});
+            prop_assert_eq!(stats.repairs.nan_values, 0, "NaN in\n{}", src);
             prop_assert!(film.alpha.iter().all(|v| (0.0..=1.0).contains(v)));
         }
     }

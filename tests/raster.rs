@@ -869,12 +869,16 @@ fn the_raster_command_writes_images_and_one_json_object() {
         "frame_ms",
         "load_s",
         "mode",
+        "nan_values",
         "pixels_shaded",
+        "saturated_values",
         "threads",
         "triangles",
     ];
     assert_eq!(keys, want);
     assert_eq!(obj["mode"], "phong");
+    assert_eq!(obj["nan_values"].as_u64(), Some(0));
+    assert_eq!(obj["saturated_values"].as_u64(), Some(0));
     let film = Film::read_exr(&dir.path().join("out/s-phong.exr")).expect("the EXR");
     let covered = film.alpha.iter().filter(|&&a| a == 1.0).count() as u64;
     assert_eq!(obj["pixels_shaded"].as_u64(), Some(covered));
@@ -923,5 +927,49 @@ scale = 10.0
     assert!(
         e.contains("x.toml:12: `object[0]`: the object reaches inf from the origin"),
         "{e}"
+    );
+}
+
+/// `render --json`: exactly the documented keys, with the ray counts of the
+/// render and its NaN and saturation counts.
+#[test]
+fn render_json_has_the_documented_keys() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let scene_path = dir.path().join("s.toml");
+    std::fs::write(&scene_path, objects_scene("model = \"blinn\"")).expect("write scene");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_phongref"))
+        .current_dir(dir.path())
+        .args(["render", "s.toml", "--json"])
+        .output()
+        .expect("run phongref");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    let obj = v.as_object().expect("an object");
+    let mut keys: Vec<&str> = obj.keys().map(|k| k.as_str()).collect();
+    keys.sort();
+    let want = [
+        "build_s",
+        "load_s",
+        "mrays",
+        "nan_values",
+        "primary_rays",
+        "render_s",
+        "saturated_values",
+        "shadow_rays",
+        "threads",
+    ];
+    assert_eq!(keys, want);
+    let film = Film::read_exr(&dir.path().join("out/s.exr")).expect("the EXR");
+    let pixels = (film.width * film.height) as u64;
+    assert_eq!(obj["primary_rays"].as_u64(), Some(pixels));
+    assert_eq!(obj["nan_values"].as_u64(), Some(0));
+    assert_eq!(obj["saturated_values"].as_u64(), Some(0));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).is_empty(),
+        "no warning"
     );
 }

@@ -368,3 +368,16 @@ fn a_scene_file_is_reported_under_its_name() {
     let copied = std::fs::read_to_string(dir.join("scene.toml")).unwrap();
     assert!(copied.contains("width = 32"));
 }
+
+/// The report counts what its images could not hold: on the default scene,
+/// nothing (the counts are taken before the film's repair, so a NaN from
+/// the equation would show here), and the summary says so.
+#[test]
+fn the_report_counts_nan_and_saturated_values() {
+    let (dir, json) = quick_report();
+    assert_eq!(json["repairs"]["nan_values"].as_u64(), Some(0));
+    assert_eq!(json["repairs"]["saturated_values"].as_u64(), Some(0));
+    assert!(json["repairs"]["first_nan"].is_null());
+    let md = std::fs::read_to_string(dir.join("report.md")).expect("report.md");
+    assert!(md.contains("0 NaN values"), "report.md states the counts");
+}

@@ -9,22 +9,43 @@ use phongref::film::Film;
 use phongref::geometry::Geometry;
 use phongref::light::{Attenuation, Cone, Emitter, Light};
 use phongref::lighting::{direct, specular_factor, Material, Model};
-use phongref::raycast::{Precision, RenderOptions};
+use phongref::pipeline::Prepared;
+use phongref::raycast::{Precision, RenderOptions, RenderStats};
 use phongref::real::{v3, Real, V3};
 use phongref::scene::{shapes, Object, Scene, Shape, Tessellation, Transform};
 
-fn all_finite(film: &Film) -> bool {
-    film.rgb.iter().all(|v| v.is_finite()) && film.alpha.iter().all(|v| v.is_finite())
+/// True when the lighting equation produced no NaN anywhere in the render:
+/// counted before the film's repair turns a NaN into 0, so this can fail.
+fn nan_free(r: &Rendered) -> bool {
+    r.stats.repairs.nan_values == 0
 }
 
-fn render_both(src: &str) -> (Film, Film) {
+/// A render with its statistics; reads as its film.
+struct Rendered {
+    film: Film,
+    stats: RenderStats,
+}
+
+impl std::ops::Deref for Rendered {
+    type Target = Film;
+    fn deref(&self) -> &Film {
+        &self.film
+    }
+}
+
+fn render_with(scene: Scene, options: &RenderOptions) -> Rendered {
+    let (film, stats) = Prepared::from_scene(scene, false, 0.0).render(options, &|_| {});
+    Rendered { film, stats }
+}
+
+fn render_both(src: &str) -> (Rendered, Rendered) {
     let scene = common::scene(src);
-    let f64_ = common::render_scene(scene.clone(), &RenderOptions::default());
+    let f64_ = render_with(scene.clone(), &RenderOptions::default());
     let opts = RenderOptions {
         precision: Precision::F32,
         ..RenderOptions::default()
     };
-    (f64_, common::render_scene(scene, &opts))
+    (f64_, render_with(scene, &opts))
 }
 
 /// A unit normal N = +z, the view V and light L at angles a and -a from it
@@ -84,7 +105,7 @@ fn huge_and_tiny_shininess_is_finite_and_matches_high_precision() {
         let src = include_str!("../reference/single_sphere.toml")
             .replace("shininess = 32.0", &format!("shininess = {n}"));
         let (a, b) = render_both(&src);
-        assert!(all_finite(&a) && all_finite(&b), "n = {n}");
+        assert!(nan_free(&a) && nan_free(&b), "n = {n}");
     }
 }
 
@@ -198,7 +219,7 @@ shape = "plane"
 size = [4.0, 4.0]
 "#;
     let (a, b) = render_both(src);
-    assert!(all_finite(&a) && all_finite(&b));
+    assert!(nan_free(&a) && nan_free(&b));
 }
 
 #[test]
@@ -251,9 +272,9 @@ mesh = "{}"
         dir.path().join("z.obj").display()
     );
     let (a, b) = render_both(&src);
-    assert!(all_finite(&a) && all_finite(&b));
+    assert!(nan_free(&a) && nan_free(&b));
     // Triangle 1 is lit as with its face normal: kd * 1 + ka * Ia.
-    let film = a;
+    let film = &a;
     let centre = film.pixel(13, 11);
     assert!((centre[0] - (0.8 + 0.02)).abs() < 1e-6, "{centre:?}");
 }
@@ -318,7 +339,7 @@ size = [4.0, 4.0]
         );
         let (a, b) = render_both(&src);
         assert!(
-            all_finite(&a) && all_finite(&b),
+            nan_free(&a) && nan_free(&b),
             "cutoff {cutoff} exponent {exponent}"
         );
     }
@@ -337,10 +358,15 @@ fn extreme_intensities_never_overflow_to_infinity() {
                 "attenuation = [0.0, 0.0, 1.0]",
             );
         let (a, b) = render_both(&src);
-        assert!(all_finite(&a) && all_finite(&b), "colour {colour}");
+        assert!(nan_free(&a) && nan_free(&b), "colour {colour}");
         if colour == "1e300" {
-            // Beyond f32's range: the EXR receives f32::MAX, never infinity.
+            // Beyond f32's range: the EXR receives f32::MAX, never
+            // infinity, and the render says how often.
+            assert!(a.stats.repairs.saturated_values > 0);
+            assert!(b.stats.repairs.saturated_values > 0);
             assert!(a.rgb.contains(&f32::MAX) && b.rgb.contains(&f32::MAX));
+        } else {
+            assert_eq!(a.stats.repairs.saturated_values, 0, "colour {colour}");
         }
     }
 }
@@ -590,8 +616,8 @@ fn degenerate_triangles_never_hit_and_never_make_nan() {
             );
         }
     }
-    let film = common::render_scene(scene, &RenderOptions::default());
-    assert!(all_finite(&film));
+    let film = render_with(scene, &RenderOptions::default());
+    assert!(nan_free(&film));
     assert!(film.alpha.iter().all(|&a| a == 0.0));
 }
 
@@ -650,7 +676,7 @@ fn camera_inside_objects_behind_and_extreme_fields_of_view() {
             "[[light]]\nkind = \"point\"\nposition = [0.0, 0.3, 0.0]",
         );
     let (a, b) = render_both(&inside);
-    assert!(all_finite(&a) && all_finite(&b));
+    assert!(nan_free(&a) && nan_free(&b));
     assert!(
         a.alpha.iter().all(|&x| x == 1.0),
         "every ray hits the enclosing sphere"
@@ -672,7 +698,7 @@ fn camera_inside_objects_behind_and_extreme_fields_of_view() {
             .replace("fov_y = 30.0", &format!("fov_y = {fov}"))
             .replace("eye = [0.0, 0.0, 5.0]", &format!("eye = [0.0, 0.0, {eye}]"));
         let (a, b) = render_both(&src);
-        assert!(all_finite(&a) && all_finite(&b), "fov {fov}");
+        assert!(nan_free(&a) && nan_free(&b), "fov {fov}");
         assert_eq!(
             a.coverage(64, 64),
             1.0,
@@ -707,4 +733,73 @@ fn f32_against_f64_on_the_reference_scenes() {
         lines.push(format!("{name}: max {max:.2e}, rms {rms:.2e}"));
     }
     eprintln!("f32 vs f64: {}", lines.join("; "));
+}
+
+/// The counts cannot pass by construction: a NaN coefficient (which the
+/// loader would refuse, so it is set after loading) makes the equation
+/// yield NaN at every lit pixel, and the render counts exactly those, the
+/// first in row-major order, and writes 0 there.
+#[test]
+fn a_nan_from_the_equation_is_counted_where_it_is_stored() {
+    use common::{camera_ray, hit_sphere};
+    let mut scene = common::scene(include_str!("../reference/single_sphere.toml"));
+    scene.materials[0].kd = V3::splat(f64::NAN);
+    let rendered = render_with(scene.clone(), &RenderOptions::default());
+    // The lit pixels, found independently: the sphere's points facing the
+    // directional light (direction -1, -1, -1).
+    let (eye, l) = (DVec3::new(0.0, 0.0, 5.0), DVec3::ONE.normalize());
+    let mut lit = Vec::new();
+    for j in 0..128 {
+        for i in 0..128 {
+            let d = camera_ray(eye, DVec3::ZERO, DVec3::Y, 30.0, 128, 128, i, j);
+            if let Some(t) = hit_sphere(eye, d, DVec3::ZERO, 1.0) {
+                if (eye + d * t).normalize().dot(l) > 1e-9 {
+                    lit.push((i, j));
+                }
+            }
+        }
+    }
+    let repairs = rendered.stats.repairs;
+    assert!(lit.len() > 1000);
+    // Within a pixel or two of the terminator the independent N.L and the
+    // renderer's can differ in sign; everywhere else the count is exact.
+    let counted = repairs.nan_values as i64;
+    assert!(
+        (counted - 3 * lit.len() as i64).abs() <= 3 * 4,
+        "{counted} NaN values, {} lit pixels",
+        lit.len()
+    );
+    assert_eq!(repairs.first_nan, Some(lit[0]));
+    let (x, y) = lit[lit.len() / 2];
+    assert_eq!(rendered.pixel(x, y), [0.0; 3], "a NaN is written as 0");
+    assert!(repairs.warning().unwrap().contains(&format!(
+        "({x0}, {y0})",
+        x0 = lit[0].0,
+        y0 = lit[0].1
+    )));
+    // The rasterizer counts its NaNs the same way, per mode.
+    let geometry = phongref::geometry::Geometry::build(&scene, true);
+    let rasterizer = phongref::raster::Rasterizer::new(&scene, &geometry);
+    for mode in phongref::raster::Mode::ALL {
+        let (film, stats) = rasterizer.draw(mode);
+        assert!(
+            stats.repairs.nan_values > 1000,
+            "{mode}: {:?}",
+            stats.repairs
+        );
+        assert!(film.rgb.iter().all(|v| v.is_finite()), "{mode}");
+    }
+}
+
+/// Saturation is counted per stored value: a light of 1e300 overflows f32
+/// in every channel of every pixel it lights.
+#[test]
+fn saturated_values_are_counted_per_channel() {
+    let src = include_str!("../reference/single_sphere.toml")
+        .replace("color = [1.0, 1.0, 1.0]", "color = [1e300, 1e300, 1e300]");
+    let f64_ = render_with(common::scene(&src), &RenderOptions::default());
+    let lit = f64_.rgb.chunks(3).filter(|c| c[0] == f32::MAX).count() as u64;
+    assert!(lit > 1000);
+    assert_eq!(f64_.stats.repairs.saturated_values, 3 * lit);
+    assert_eq!(f64_.stats.repairs.nan_values, 0);
 }

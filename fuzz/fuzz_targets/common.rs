@@ -38,9 +38,11 @@ pub fn render_and_check(prepared: &Prepared, options: &RenderOptions) {
             precision,
             ..options.clone()
         };
-        let (film, _) = prepared.render(&options, &|_| {});
+        let (film, stats) = prepared.render(&options, &|_| {});
         let cam = &prepared.scene.camera;
         assert_eq!(film.rgb.len(), 3 * cam.width as usize * cam.height as usize);
+        // (Under cfg(fuzzing) a NaN already stops at the film's store.)
+        assert_eq!(stats.repairs.nan_values, 0, "NaN ({precision:?})");
         assert!(
             film.rgb.iter().all(|v| v.is_finite()),
             "non-finite pixel ({precision:?})"

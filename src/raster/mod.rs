@@ -93,6 +93,9 @@ pub struct RasterStats {
     /// Evaluations of the lighting equation (per triangle, vertex or pixel
     /// by mode).
     pub evaluations: u64,
+    /// What the image could not hold as computed (NaN, overflow); Gouraud
+    /// counts an overflowing vertex colour once, at the vertex.
+    pub repairs: crate::film::Repairs,
 }
 
 /// A scene prepared for rasterizing: its triangles as an indexed mesh and
@@ -260,7 +263,7 @@ impl<'a> Rasterizer<'a> {
             facing: &scratch.facing,
             id_mask: (1u64 << cov.id_bits) - 1,
         };
-        let (pixels_shaded, evaluations) = frame.shade(mode, film);
+        let (pixels_shaded, evaluations, repairs) = frame.shade(mode, film);
         scratch.depth = depth.0;
         scratch.depth_clean = true;
         RasterStats {
@@ -270,6 +273,7 @@ impl<'a> Rasterizer<'a> {
             fragments: c.fragments,
             pixels_shaded,
             evaluations,
+            repairs,
         }
     }
 

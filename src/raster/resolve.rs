@@ -15,9 +15,8 @@ use rayon::prelude::*;
 
 use super::coverage::{Viewport, EMPTY};
 use super::{Mode, Rasterizer};
-use crate::film::Film;
+use crate::film::{Film, Repairs};
 use crate::lighting::ShadingPoint;
-use crate::raycast::to_f32;
 use crate::real::V3;
 
 /// One frame after the coverage pass.
@@ -59,34 +58,37 @@ impl Visible {
 }
 
 impl Frame<'_> {
-    /// Writes the image into `film`; returns the number of covered pixels
-    /// and of evaluations.
-    pub fn shade(&self, mode: Mode, film: &mut Film) -> (u64, u64) {
-        let vis = self.visible(film);
+    /// Writes the image into `film`; returns the number of covered pixels,
+    /// of evaluations, and what the stored values needed.
+    pub fn shade(&self, mode: Mode, film: &mut Film) -> (u64, u64, Repairs) {
+        let (vis, mut repairs) = self.visible(film);
         let (colors, evals) = match mode {
             Mode::Flat => self.flat(&vis),
-            Mode::Gouraud => self.gouraud(&vis),
+            Mode::Gouraud => self.gouraud(&vis, &mut repairs),
             Mode::Phong => {
                 let c = self.per_run(&vis, |t, px| self.phong(px, t));
                 let n = c.len() as u64;
                 (c, n)
             }
         };
-        self.film(&vis, &colors, film);
-        (vis.entries.len() as u64, evals)
+        self.film(&vis, &colors, film, &mut repairs);
+        (vis.entries.len() as u64, evals, repairs)
     }
 
     /// The covered pixels, grouped by triangle. On the way, the film gets
     /// the background and the coverage, and the depth buffer is left empty
-    /// for the next frame: one pass over the image instead of three.
-    fn visible(&self, film: &mut Film) -> Visible {
+    /// for the next frame: one pass over the image instead of three. The
+    /// repairs are the background's, once per uncovered pixel.
+    fn visible(&self, film: &mut Film) -> (Visible, Repairs) {
         let (w, h) = (self.view.width, self.view.height);
         if (film.width, film.height) != (w, h) {
             *film = Film::new(w, h);
         }
         let w = w as usize;
         let rows = 16 * w.max(1);
-        let bg = self.r.scene.render.background.to_f64().map(to_f32);
+        let mut bg_repairs = Repairs::default();
+        let background = self.r.scene.render.background.to_f64();
+        let bg = bg_repairs.store_rgb(background, (0, 0));
         let parts: Vec<Vec<u64>> = self
             .keys
             .par_chunks(rows)
@@ -116,7 +118,12 @@ impl Frame<'_> {
             .filter(|&i| i == 0 || entries[i] >> 32 != entries[i - 1] >> 32)
             .collect();
         runs.push(entries.len());
-        Visible { entries, runs }
+        let uncovered = film.alpha.len() as u64 - entries.len() as u64;
+        let repairs = Repairs {
+            saturated_values: bg_repairs.saturated_values * uncovered,
+            ..Repairs::default()
+        };
+        (Visible { entries, runs }, repairs)
     }
 
     /// `color(triangle, pixel)` for every visible entry, in order, a group
@@ -155,11 +162,14 @@ impl Frame<'_> {
         out
     }
 
-    /// Every visible pixel's colour into the film.
-    fn film(&self, vis: &Visible, colors: &[[f32; 3]], film: &mut Film) {
+    /// Every visible pixel's colour into the film, through `repairs`.
+    fn film(&self, vis: &Visible, colors: &[[f32; 3]], film: &mut Film, repairs: &mut Repairs) {
+        let w = self.view.width as usize;
         for (i, c) in colors.iter().enumerate() {
             let px = vis.pixel(i);
-            film.rgb[3 * px..3 * px + 3].copy_from_slice(c);
+            let at = ((px % w) as u32, (px / w) as u32);
+            let c = repairs.store_rgb(c.map(f64::from), at);
+            film.rgb[3 * px..3 * px + 3].copy_from_slice(&c);
         }
     }
 
@@ -230,8 +240,9 @@ impl Frame<'_> {
 
     /// Vertex colours (each side of a vertex evaluated once, and only if a
     /// visible triangle shows it), interpolated perspective-correctly.
-    fn gouraud(&self, vis: &Visible) -> (Vec<[f32; 3]>, u64) {
-        let (colors, evals) = self.vertex_colors(vis);
+    fn gouraud(&self, vis: &Visible, repairs: &mut Repairs) -> (Vec<[f32; 3]>, u64) {
+        let (colors, evals, saturated) = self.vertex_colors(vis);
+        repairs.saturated_values += saturated;
         let c = self.per_run(vis, |t, px| {
             let side = self.side(t);
             let lam = self.barycentrics(px, t);
@@ -242,14 +253,19 @@ impl Frame<'_> {
                     c[i] += lam[k] * col[i] as f64;
                 }
             }
-            c.map(to_f32)
+            // Beyond f32's range this rounds to infinity, which the film
+            // store saturates and counts; NaN passes through to be counted.
+            c.map(|x| x as f32)
         });
         (c, evals)
     }
 
-    /// Per vertex, its front and back colours where needed, and the number
-    /// of evaluations.
-    fn vertex_colors(&self, vis: &Visible) -> (Vec<[[f32; 3]; 2]>, u64) {
+    /// Per vertex, its front and back colours where needed, the number of
+    /// evaluations, and of colour values held at `±f32::MAX`: an infinite
+    /// vertex colour is, so that a vertex of weight 0 adds 0 to a pixel,
+    /// not `0 * inf = NaN`. A NaN is left to reach the pixels, where the
+    /// film store counts it with its place.
+    fn vertex_colors(&self, vis: &Visible) -> (Vec<[[f32; 3]; 2]>, u64, u64) {
         let mesh = &self.r.mesh;
         let mut needed = vec![false; 2 * mesh.vertices.len()];
         for run in vis.runs.windows(2) {
@@ -259,6 +275,7 @@ impl Frame<'_> {
                 needed[2 * v as usize + side] = true;
             }
         }
+        let saturated = AtomicU64::new(0);
         let colors = mesh
             .vertices
             .par_iter()
@@ -271,10 +288,15 @@ impl Frame<'_> {
                         out[side] = self.eval(v.p, v.n_unit * sign, v.material);
                     }
                 }
+                for c in out.iter_mut().flatten().filter(|c| c.is_infinite()) {
+                    *c = c.clamp(-f32::MAX, f32::MAX);
+                    saturated.fetch_add(1, Ordering::Relaxed);
+                }
                 out
             })
             .collect();
-        (colors, needed.iter().filter(|&&x| x).count() as u64)
+        let evals = needed.iter().filter(|&&x| x).count() as u64;
+        (colors, evals, saturated.into_inner())
     }
 
     /// The lighting equation in f32 at `p` with unit normal `n`, the view

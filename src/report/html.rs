@@ -218,7 +218,18 @@ fn reference_text(report: &Report) -> String {
     if let Some(n) = report.reference.light_samples {
         let _ = write!(s, " Area lights use {n} samples in the reference.");
     }
+    let _ = write!(s, " {}", repairs_text(report));
     s
+}
+
+/// The NaN and overflow counts over every image of the report.
+fn repairs_text(report: &Report) -> String {
+    let r = &report.repairs;
+    format!(
+        "Over every image of the report, {} NaN values (written as 0) and {} values \
+         beyond f32's range (written as ±f32::MAX).",
+        r.nan_values, r.saturated_values
+    )
 }
 
 /// `report.md`.
@@ -547,5 +558,6 @@ pub fn summary_text(report: &Report, dir: &std::path::Path) -> String {
         "  convergence slopes: spp {:.2}, area-light samples {:.2}",
         report.spp.slope, report.light_samples.slope
     );
+    let _ = writeln!(s, "  {}", repairs_text(report));
     s
 }

@@ -32,7 +32,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::error::{Error, Result};
-use crate::film::Film;
+use crate::film::{Film, Repairs};
 use crate::geometry::Geometry;
 use crate::oracle::{self, Mask, Metrics};
 use crate::pipeline::{exr_attributes, Prepared};
@@ -322,6 +322,9 @@ pub struct Report {
     pub spp: Series,
     /// Area-light-samples series.
     pub light_samples: Series,
+    /// What the values of every image in the report needed (NaN, overflow),
+    /// summed over the images.
+    pub repairs: Repairs,
     /// Files written, relative to the report folder.
     pub files: Vec<String>,
     /// Wall time of the whole report, seconds.
@@ -420,14 +423,20 @@ fn reference_light_samples(scene: &Scene, config: &Config) -> Option<u32> {
         .then_some(config.area_reference_samples)
 }
 
-/// Ray-casts `prepared` with `options`, reporting progress in work units.
-fn raycast(prepared: &Prepared, options: &RenderOptions, progress: &(dyn Fn(u64) + Sync)) -> Film {
+/// Ray-casts `prepared` with `options`, reporting progress in work units;
+/// also gives what the image's values needed.
+fn raycast(
+    prepared: &Prepared,
+    options: &RenderOptions,
+    progress: &(dyn Fn(u64) + Sync),
+) -> (Film, Repairs) {
     let spp = options
         .samples_per_pixel
         .unwrap_or(prepared.scene.render.samples_per_pixel);
     let per_pixel =
         u64::from(spp) * (1 + sweep::light_work(&prepared.scene, options.light_samples));
-    prepared.render(options, &|n| progress(n * per_pixel)).0
+    let (film, stats) = prepared.render(options, &|n| progress(n * per_pixel));
+    (film, stats.repairs)
 }
 
 /// Runs the report on `scene` (named `name`) and writes it into `dir`.
@@ -485,13 +494,21 @@ pub fn run(
         ..base.clone()
     };
     let cost = sweep::raycast_cost(scene, 1, area);
+    let mut repairs = Repairs::default();
+    let mut tally = |(film, r): (Film, Repairs)| {
+        repairs.merge(&r);
+        film
+    };
     let (reference, t_ref) = meter.time(cost, |p| raycast(&analytic, &no_shadows, p));
+    let reference = tally(reference);
     let (shadowed, t_shadowed) = meter.time(cost, |p| raycast(&analytic, &base, p));
+    let shadowed = tally(shadowed);
     let f32_options = RenderOptions {
         precision: Precision::F32,
         ..base.clone()
     };
     let (single, t_single) = meter.time(cost, |p| raycast(&analytic, &f32_options, p));
+    let single = tally(single);
     files.png("images/analytic.png", &reference)?;
     files.exr(
         "images/analytic.exr",
@@ -539,16 +556,18 @@ pub fn run(
         let mesh = Prepared::from_scene(level_scene.clone(), true, 0.0);
         let cost = sweep::raycast_cost(&level_scene, 1, area);
         let (mesh_film, t_mesh) = meter.time(cost, |p| raycast(&mesh, &no_shadows, p));
+        let mesh_film = tally(mesh_film);
         drop(mesh);
         let rasterizer = Rasterizer::new(&level_scene, &geometry);
         let mut rows = Vec::new();
         for mode in Mode::ALL {
             let cost = sweep::raster_cost(&level_scene);
             let (film, time) = meter.time(cost, |p| {
-                let film = rasterizer.draw(mode).0;
+                let (film, stats) = rasterizer.draw(mode);
                 p(cost);
-                film
+                (film, stats.repairs)
             });
+            let film = tally(film);
             let r = mode.name();
             rows.push(ModeRow {
                 renderer: r.to_string(),
@@ -602,6 +621,7 @@ pub fn run(
     let spp = series(
         &meter,
         &mut files,
+        &mut tally,
         SeriesSpec {
             name: "spp",
             description: "samples per pixel (stratified k x k, box filter), shadows on".into(),
@@ -619,6 +639,7 @@ pub fn run(
     let light_samples = series(
         &meter,
         &mut files,
+        &mut tally,
         SeriesSpec {
             name: "light_samples",
             description: format!("samples per area light, 1 sample per pixel, shadows on ({what})"),
@@ -668,6 +689,7 @@ pub fn run(
         reference: reference_rows,
         spp,
         light_samples,
+        repairs,
         files: Vec::new(),
         total_s: 0.0,
     };
@@ -698,7 +720,12 @@ struct SeriesSpec<'a> {
     options: &'a dyn Fn(u32) -> RenderOptions,
 }
 
-fn series(meter: &Meter, files: &mut Files, spec: SeriesSpec) -> Result<Series> {
+fn series(
+    meter: &Meter,
+    files: &mut Files,
+    tally: &mut impl FnMut((Film, Repairs)) -> Film,
+    spec: SeriesSpec,
+) -> Result<Series> {
     let prepared = Prepared::from_scene(spec.scene.clone(), false, 0.0);
     let light_samples = |o: &RenderOptions| o.light_samples;
     let cost = |n: u32| {
@@ -711,12 +738,14 @@ fn series(meter: &Meter, files: &mut Files, spec: SeriesSpec) -> Result<Series> 
     };
     let ref_options = (spec.options)(spec.reference);
     let (reference, reference_time) = meter.once(|p| raycast(&prepared, &ref_options, p));
+    let reference = tally(reference);
     let name = spec.name;
     files.png(&format!("convergence/{name}_reference.png"), &reference)?;
     let mut points = Vec::new();
     for &n in spec.samples {
         let options = (spec.options)(n);
         let (film, time) = meter.time(cost(n), |p| raycast(&prepared, &options, p));
+        let film = tally(film);
         points.push(SeriesPoint {
             samples: n,
             time,
