@@ -2,6 +2,7 @@
 //! path's guarantees: watertight, closest hit = brute force, any hit with
 //! exclusion = brute force.
 
+use approx::assert_abs_diff_eq;
 use glam::{DVec3, Vec3};
 use phongref::accel::{Accel, Prim, Ray32, Ray64};
 use phongref::bvhbench::{self, Backend, Frame, Lcg, Mesh};
@@ -57,11 +58,10 @@ fn primary_rays_follow_the_definition() {
         let y = 1.0 - 2.0 * (j as f64 + 0.5) / 1024.0;
         let d = (fwd + x * tan * right + y * tan * up).normalize();
         let ray = bvhbench::primary_ray(&f, i, j);
-        assert!((Vec3::from(ray.origin).as_dvec3() - eye).length() < 1e-5 * r);
-        assert!(
-            (Vec3::from(ray.dir).as_dvec3() - d).length() < 1e-6,
-            "pixel {i},{j}"
-        );
+        let origin = Vec3::from(ray.origin).as_dvec3();
+        assert_abs_diff_eq!(origin, eye, epsilon = 1e-5 * r);
+        let dir = Vec3::from(ray.dir).as_dvec3();
+        assert_abs_diff_eq!(dir, d, epsilon = 1e-6);
         assert_eq!((ray.tmin, ray.tmax), (0.0, f32::INFINITY));
     }
     // Tile order visits every pixel once.
@@ -83,10 +83,12 @@ fn shadow_rays_follow_the_definition() {
     let o = Vec3::from(p.origin) + 2.0 * Vec3::from(p.dir);
     let light = f.c + f.r * Vec3::new(1.5, 2.5, 1.5);
     let s = shadow[0];
-    assert!((Vec3::from(s.origin) - o).length() < 1e-6);
-    assert!((Vec3::from(s.dir) - (light - o).normalize()).length() < 1e-6);
+    assert_abs_diff_eq!(Vec3::from(s.origin), o, epsilon = 1e-6);
+    let dir = (light - o).normalize();
+    assert_abs_diff_eq!(Vec3::from(s.dir), dir, epsilon = 1e-6);
     assert_eq!(s.tmin, 1e-4 * f.r);
-    assert!((s.tmax - (light - o).length() * (1.0 - 1e-4)).abs() < 1e-5);
+    let tmax = (light - o).length() * (1.0 - 1e-4);
+    assert_abs_diff_eq!(s.tmax, tmax, epsilon = 1e-5);
 }
 
 /// Hit counts of `b` over the first `n` rays of each workload.
@@ -224,7 +226,7 @@ fn closest_hit_equals_brute_force() {
             let wide = accel.triangles();
             for t32 in [wide.closest(&r32), wide.closest_scalar(&r32)] {
                 match t32 {
-                    Some((t, _)) => assert!((t as f64 - brute).abs() < 1e-4, "{t} vs {brute}"),
+                    Some((t, _)) => assert_abs_diff_eq!(t as f64, brute, epsilon = 1e-4),
                     None => assert!(brute.is_infinite(), "f32 missed a hit at {brute}"),
                 }
             }

@@ -3,6 +3,7 @@
 
 mod common;
 
+use approx::assert_abs_diff_eq;
 use glam::DVec3;
 use phongref::geometry::Geometry;
 use phongref::scene::{Scene, Shape};
@@ -133,19 +134,23 @@ fn transform_is_t_plus_rz_ry_rx_s_with_inverse_transpose_normals() {
     };
     let expect = [f(DVec3::X), f(DVec3::Y), f(DVec3::Z)];
     for (got, want) in g.triangles[0].p.iter().zip(expect) {
-        assert!((*got - want).length() < 1e-12, "{got:?} vs {want:?}");
+        assert_abs_diff_eq!(*got, want, epsilon = 1e-12);
     }
     // Normal: R S^-1 n, i.e. (0.5, 1, 0) rotated the same way.
     let n = g.triangles[0].n[0];
     let m = DVec3::new(0.5, 1.0, 0.0);
     let rx = DVec3::new(m.x, -m.z, m.y);
     let ry = DVec3::new(rx.z, rx.y, -rx.x);
-    assert!((n - ry).length() < 1e-12, "{n:?} vs {ry:?}");
+    assert_abs_diff_eq!(n, ry, epsilon = 1e-12);
     // The normal stays perpendicular to transformed tangents.
     let e = g.triangles[0].p[1] - g.triangles[0].p[0];
     let tangent_before = DVec3::Y - DVec3::X; // perpendicular to (1,1,0)
-    assert!(tangent_before.dot(DVec3::new(1.0, 1.0, 0.0)).abs() < 1e-12);
-    assert!(e.dot(n).abs() < 1e-12);
+    assert_abs_diff_eq!(
+        tangent_before.dot(DVec3::new(1.0, 1.0, 0.0)),
+        0.0,
+        epsilon = 1e-12
+    );
+    assert_abs_diff_eq!(e.dot(n), 0.0, epsilon = 1e-12);
 }
 
 #[test]

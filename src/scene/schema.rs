@@ -1,6 +1,6 @@
 //! The scene file schema: exactly the keys of SCENE_FORMAT.md, as serde
 //! types. Unknown keys are rejected here; values are checked in
-//! [`super::validate`].
+//! the validation module (`scene/validate.rs`).
 //!
 //! Lights and objects are flat records (every key optional) rather than
 //! tagged enums, so that the parser can name an unknown key and its line;
