@@ -30,7 +30,7 @@ impl fmt::Display for Location {
     }
 }
 
-/// Everything that can go wrong, by layer.
+/// Everything that can go wrong, by what failed.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// The input is wrong: a scene, mesh or image that cannot be used.
@@ -49,9 +49,15 @@ pub enum Error {
         /// The operating system's reason.
         source: std::io::Error,
     },
-    /// The command line asks for something impossible.
+    /// The caller asks for something impossible: an option or argument out
+    /// of its range, images of different sizes, an output that would
+    /// overwrite an input.
     #[error("{0}")]
     Usage(String),
+    /// Something failed that no input or argument explains: a thread pool,
+    /// a plot or JSON encoding, a benchmark peer library.
+    #[error("internal error: {0}")]
+    Internal(String),
 }
 
 /// Shorthand for this crate's results.

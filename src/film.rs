@@ -102,7 +102,7 @@ impl Film {
     pub fn write_png(&self, path: &Path, srgb: bool) -> Result<()> {
         let bytes: Vec<u8> = self.rgb.iter().map(|&v| to_u8(v, srgb)).collect();
         let img = image::RgbImage::from_raw(self.width, self.height, bytes)
-            .ok_or_else(|| Error::Usage("image buffer size mismatch".into()))?;
+            .ok_or_else(|| Error::Internal("image buffer size mismatch".into()))?;
         write_atomic(path, |file| {
             img.write_to(file, image::ImageFormat::Png)
                 .map_err(|e| std::io::Error::other(e.to_string()))

@@ -28,5 +28,7 @@ pub mod real;
 pub mod report;
 pub mod sampling;
 pub mod scene;
+pub mod threads;
+pub mod timing;
 
 pub use error::{Error, Result};

@@ -43,9 +43,7 @@ use coverage::{Counter, Coverage, DepthBuffer, Viewport, EMPTY};
 use mesh::IndexedMesh;
 
 /// A rasterizer shading mode (SCENE_FORMAT.md, "Shading modes").
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, clap::ValueEnum,
-)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Mode {
     /// One evaluation per triangle at its centroid, geometric normal.
@@ -96,6 +94,17 @@ pub struct RasterStats {
     /// What the image could not hold as computed (NaN, overflow); Gouraud
     /// counts an overflowing vertex colour once, at the vertex.
     pub repairs: crate::film::Repairs,
+}
+
+/// The last of several timed frames, and their median time.
+#[derive(Clone, Debug)]
+pub struct TimedFrames {
+    /// The image (every frame draws the same).
+    pub film: Film,
+    /// Its counts.
+    pub stats: RasterStats,
+    /// The median frame time, milliseconds.
+    pub frame_ms: f64,
 }
 
 /// A scene prepared for rasterizing: its triangles as an indexed mesh and
@@ -232,6 +241,26 @@ impl<'a> Rasterizer<'a> {
         let mut film = Film::new(0, 0);
         let stats = self.draw_into(mode, &mut film);
         (film, stats)
+    }
+
+    /// Draws `frames` frames in `mode` (at least one), timing each:
+    /// what a GL program measures for a frame, the vertex transform to the
+    /// last shaded pixel. `progress` is called after each frame.
+    pub fn draw_timed(&self, mode: Mode, frames: u32, progress: &dyn Fn()) -> TimedFrames {
+        let mut film = Film::new(0, 0);
+        let mut stats = RasterStats::default();
+        let mut times = Vec::with_capacity(frames as usize);
+        for _ in 0..frames.max(1) {
+            let start = std::time::Instant::now();
+            stats = self.draw_into(mode, &mut film);
+            times.push(start.elapsed().as_secs_f64() * 1e3);
+            progress();
+        }
+        TimedFrames {
+            film,
+            stats,
+            frame_ms: crate::timing::median(&mut times),
+        }
     }
 
     /// Draws one frame in `mode` into `film` (resized to the camera's image

@@ -340,6 +340,13 @@ impl Report {
     }
 }
 
+/// The plan of the scene's own render (its shadows and samples), as
+/// `--explain` shows it before the sweeps.
+pub fn reference_plan(scene: &Scene) -> crate::plan::Plan {
+    let geometry = Geometry::build(scene, false);
+    crate::raycast::plan_for(scene, &geometry, &RenderOptions::default())
+}
+
 /// The default output folder: `out/report/<name>`.
 pub fn default_dir(name: &str) -> PathBuf {
     Path::new("out").join("report").join(name)
@@ -704,7 +711,7 @@ pub fn run(
     files.text("report.md", &html::markdown(&report))?;
     files.text("report.csv", &html::csv(&report))?;
     let json = serde_json::to_string_pretty(&report)
-        .map_err(|e| Error::Usage(format!("cannot encode the report: {e}")))?;
+        .map_err(|e| Error::Internal(format!("cannot encode the report: {e}")))?;
     files.text("report.json", &(json + "\n"))?;
     files.text("index.html", &html::page(&report))?;
     Ok(report)

@@ -293,7 +293,7 @@ fn svg(c: &Chart) -> Result<String> {
     {
         let root = SVGBackend::with_string(&mut out, SIZE).into_drawing_area();
         draw(&root, c, &SVG_FONTS)
-            .map_err(|e| Error::Usage(format!("cannot draw the plot: {e}")))?;
+            .map_err(|e| Error::Internal(format!("cannot draw the plot: {e}")))?;
     }
     Ok(out)
 }
@@ -304,10 +304,10 @@ fn png(c: &Chart) -> Result<image::RgbImage> {
     {
         let root = Glyphs(BitMapBackend::with_buffer(&mut buf, SIZE)).into_drawing_area();
         draw(&root, c, &PNG_FONTS)
-            .map_err(|e| Error::Usage(format!("cannot draw the plot: {e}")))?;
+            .map_err(|e| Error::Internal(format!("cannot draw the plot: {e}")))?;
     }
     image::RgbImage::from_raw(w, h, buf)
-        .ok_or_else(|| Error::Usage("plot buffer size mismatch".into()))
+        .ok_or_else(|| Error::Internal("plot buffer size mismatch".into()))
 }
 
 fn write_chart(files: &mut Files, stem: &str, c: &Chart) -> Result<()> {

@@ -16,6 +16,7 @@ use crate::light::{Emitter, Light};
 use crate::real::V3;
 use crate::scene::shapes::plane_frame;
 use crate::scene::{Scene, Shape, Tessellation, TriMesh, NO_MATERIAL};
+use crate::timing::median;
 
 /// The scene with spheres tessellated as uv spheres of `stacks` stacks and
 /// `2 * stacks` slices and planes as `grid` x `grid` quads (two triangles
@@ -268,16 +269,6 @@ impl Meter<'_> {
     }
 }
 
-/// The median (mean of the middle two for an even count); 0 when empty.
-pub fn median(xs: &mut [f64]) -> f64 {
-    xs.sort_by(f64::total_cmp);
-    match xs.len() {
-        0 => 0.0,
-        n if n % 2 == 1 => xs[n / 2],
-        n => 0.5 * (xs[n / 2 - 1] + xs[n / 2]),
-    }
-}
-
 /// Least-squares slope of `ln y` against `ln x` over the points with both
 /// positive and finite; NaN with fewer than two.
 pub fn log_log_slope(points: &[(f64, f64)]) -> f64 {
@@ -330,11 +321,5 @@ mod tests {
                 .collect()
         };
         assert_eq!(corners(&one), corners(&plane));
-    }
-
-    #[test]
-    fn median_of_odd_and_even() {
-        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
-        assert_eq!(median(&mut [4.0, 1.0, 2.0, 3.0]), 2.5);
     }
 }

@@ -1,0 +1,39 @@
+//! `phongref bvh-bench`: BVH traversal on the fixed workloads.
+
+use phongref::bvhbench;
+use phongref::{Error, Result};
+
+use super::args::{self, BenchArgs};
+
+/// Runs the benchmark and prints its table or JSON; false if the backends'
+/// hit counts disagree.
+pub fn run(args: BenchArgs) -> Result<bool> {
+    let names = bvhbench::resolve(&args.backend)?;
+    let threads =
+        args::threads(args.threads)?.map_or_else(phongref::threads::available, |n| n.get());
+    let mesh = bvhbench::Mesh::load_obj(&args.mesh)?;
+    let single = !args.json && threads > 1;
+    let rows = bvhbench::run(&mesh, &names, threads, single, args.reps, |what| {
+        if !args.json {
+            eprintln!("phongref: bvh-bench: {what} ...");
+        }
+    })?;
+    let agree = bvhbench::check(&rows).iter().all(|&(_, ok)| ok);
+    if args.json {
+        let reports: Vec<_> = rows.iter().map(|r| r.report()).collect();
+        let value = if reports.len() == 1 {
+            serde_json::to_value(&reports[0])
+        } else {
+            serde_json::to_value(&reports)
+        };
+        println!("{}", value.map_err(|e| Error::Internal(e.to_string()))?);
+    } else {
+        print!("{}", bvhbench::table(&rows));
+    }
+    if !agree {
+        eprintln!(
+            "phongref: bvh-bench: hit counts disagree beyond the tolerances (1e-4, 1e-3, 1e-3)"
+        );
+    }
+    Ok(agree)
+}

@@ -1,0 +1,36 @@
+//! The command line, thin over the library: [`args`] parses the flags, and
+//! each command is one module that calls the library and decides what is
+//! printed and written.
+
+pub mod args;
+mod bvh_bench;
+mod compare;
+mod output;
+mod raster;
+mod render;
+mod report;
+mod scene;
+
+use std::process::ExitCode;
+
+use args::Command;
+
+/// Runs one command; the exit code on success (compare and bvh-bench have
+/// verdicts of their own).
+pub fn run(command: Command) -> phongref::Result<ExitCode> {
+    let done = |()| ExitCode::SUCCESS;
+    match command {
+        Command::Render(a) => render::run(a).map(done),
+        Command::Compare(a) => compare::run(a),
+        Command::Scene(a) => scene::run(a).map(done),
+        Command::Raster(a) => raster::run(a).map(done),
+        Command::Report(a) => report::run(a).map(done),
+        Command::BvhBench(a) => bvh_bench::run(a).map(|agree| {
+            if agree {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            }
+        }),
+    }
+}

@@ -1,0 +1,86 @@
+//! `phongref raster`: a scene in one shading mode, timed.
+
+use std::time::Instant;
+
+use phongref::geometry::Geometry;
+use phongref::pipeline::exr_attributes;
+use phongref::raster::{Mode, Rasterizer, TimedFrames};
+use phongref::scene::Scene;
+use phongref::{Error, Result};
+
+use super::args::{self, RasterArgs};
+use super::output::{self, Progress};
+
+/// Draws the frames, writes the EXR (and PNG) and prints the summary.
+pub fn run(args: RasterArgs) -> Result<()> {
+    let mode: Mode = args.mode.into();
+    let (exr, png) = output::image_paths(&args.scene, &args.out, &format!("-{mode}"))?;
+    if args.repeat == 0 {
+        return Err(Error::Usage("--repeat must be at least 1".into()));
+    }
+    let threads = args::threads(args.out.threads)?;
+    let ((scene, timed, load_s), threads) = phongref::threads::with_threads(threads, || {
+        let start = Instant::now();
+        let scene = Scene::load(&args.scene)?;
+        for out in std::iter::once(exr.as_path()).chain(png.as_deref()) {
+            output::not_an_input(out, scene.input_files())?;
+        }
+        let geometry = Geometry::build(&scene, true);
+        let rasterizer = Rasterizer::new(&scene, &geometry);
+        if args.explain {
+            output::explain(&rasterizer.plan().explain(), args.out.json);
+        }
+        let load_s = start.elapsed().as_secs_f64();
+        let progress = Progress::new(args.repeat as u64);
+        let timed = rasterizer.draw_timed(mode, args.repeat, &|| progress.inc(1));
+        progress.finish();
+        drop(rasterizer);
+        Ok((scene, timed, load_s))
+    })
+    .and_then(|(r, n)| r.map(|r| (r, n)))?;
+    let described = format!(
+        "raster mode={mode} two_sided={} precision=f32 shadows=false",
+        scene.render.two_sided
+    );
+    timed
+        .film
+        .write_exr(&exr, &exr_attributes(&scene, &described))?;
+    if let Some(png) = &png {
+        timed.film.write_png(png, args.out.srgb)?;
+    }
+    output::warn_repairs(&timed.stats.repairs);
+    if args.out.json {
+        println!("{}", json(mode, &timed, load_s, threads));
+    } else {
+        let s = &timed.stats;
+        println!(
+            "{}: {}x{} {mode} in {:.3} ms (median of {}, load {load_s:.3} s), {} triangles ({} drawn, {} clipped), {} pixels shaded, {} evaluations, {threads} threads",
+            exr.display(),
+            timed.film.width,
+            timed.film.height,
+            timed.frame_ms,
+            args.repeat,
+            s.triangles,
+            s.drawn,
+            s.clipped,
+            s.pixels_shaded,
+            s.evaluations,
+        );
+    }
+    Ok(())
+}
+
+/// `raster --json`.
+fn json(mode: Mode, timed: &TimedFrames, load_s: f64, threads: usize) -> serde_json::Value {
+    let s = &timed.stats;
+    serde_json::json!({
+        "mode": mode.name(),
+        "triangles": s.triangles,
+        "pixels_shaded": s.pixels_shaded,
+        "load_s": load_s,
+        "frame_ms": timed.frame_ms,
+        "threads": threads,
+        "nan_values": s.repairs.nan_values,
+        "saturated_values": s.repairs.saturated_values,
+    })
+}
