@@ -600,7 +600,7 @@ fn assert_close_panics_with_the_report_and_writes_the_heatmap() {
     let message = *result.unwrap_err().downcast::<String>().unwrap();
     assert!(message.contains("  RMS error = 0.1"), "{message}");
     assert!(
-        message.contains("rmse 0.1 > 0.05 (--fail-above rmse=0.05)"),
+        message.contains("rmse 0.1 > 0.05 (limit: rmse <= 0.05)"),
         "{message}"
     );
     assert!(message.contains("FAILURE"), "{message}");
@@ -681,7 +681,10 @@ fn compare_bad_input_exits_2_with_a_clear_message() {
             vec!["compare", path(&a), path(&a), "--fail-above", "psnr=30"],
             "--fail-below",
         ),
-        (vec!["compare", path(&a), path(&a), "--fail=-1"], "--fail"),
+        (
+            vec!["compare", path(&a), path(&a), "--fail=-1"],
+            "`fail` threshold must be a number >= 0",
+        ),
         (
             vec!["compare", path(&a), path(&a), "--failpercent", "150"],
             "[0, 100]",

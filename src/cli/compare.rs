@@ -63,10 +63,10 @@ fn idiff_thresholds(a: &CompareArgs) -> Option<oracle::IdiffThresholds> {
 fn options(a: &CompareArgs, reference: &Film) -> Result<oracle::Options> {
     let mut limits = Vec::new();
     for spec in &a.fail_above {
-        limits.push(oracle::Limit::parse(spec, false)?);
+        limits.push(limit(spec, false)?);
     }
     for spec in &a.fail_below {
-        limits.push(oracle::Limit::parse(spec, true)?);
+        limits.push(limit(spec, true)?);
     }
     let mask = match &a.mask {
         None => oracle::Mask::All,
@@ -85,6 +85,23 @@ fn options(a: &CompareArgs, reference: &Film) -> Result<oracle::Options> {
             limits,
         },
         flip_ppd: a.flip_ppd,
+    })
+}
+
+/// `--fail-above SPEC` or `--fail-below SPEC`; an error names the flag and,
+/// when the limit belongs to the other one, says so.
+fn limit(spec: &str, below: bool) -> Result<oracle::Limit> {
+    let (flag, other) = if below {
+        ("--fail-below", "--fail-above")
+    } else {
+        ("--fail-above", "--fail-below")
+    };
+    oracle::Limit::parse(spec, below).map_err(|e| {
+        let hint = match oracle::Limit::parse(spec, !below) {
+            Ok(_) => format!(": use {other} {spec}"),
+            Err(_) => String::new(),
+        };
+        Error::Usage(format!("{flag} {spec}: {e}{hint}"))
     })
 }
 

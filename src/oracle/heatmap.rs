@@ -3,7 +3,8 @@
 
 use std::path::Path;
 
-use super::{channel_difference, check_same_size, fmt_g, Mask};
+use super::metrics::channel_difference;
+use super::{check_same_size, fmt_g, Mask};
 use crate::error::Result;
 use crate::film::Film;
 
