@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+use approx::{abs_diff_eq, assert_abs_diff_eq, assert_relative_eq};
 use phongref::film::Film;
 use phongref::oracle::{
     self, fmt_g, IdiffThresholds, Limit, Mask, Metric, Options, Thresholds, Verdict,
@@ -42,10 +43,6 @@ fn metrics(reference: &Film, image: &Film) -> oracle::Metrics {
     oracle::compare(reference, image, &Options::default()).expect("comparable")
 }
 
-fn close(a: f64, b: f64, tol: f64) -> bool {
-    (a - b).abs() <= tol
-}
-
 #[test]
 fn constant_offset_gives_rmse_c_and_psnr_minus_20_log10_c() {
     let c = 0.05f32;
@@ -53,16 +50,12 @@ fn constant_offset_gives_rmse_c_and_psnr_minus_20_log10_c() {
     let image = film(8, 6, |_, _| [0.25 + c, 0.5 + c, 0.75 + c]);
     let m = metrics(&reference, &image);
     let c = f64::from(c);
-    assert!(close(m.rmse, c, 1e-6), "rmse {}", m.rmse);
-    assert!(close(m.mae, c, 1e-6), "mae {}", m.mae);
-    assert!(close(m.max_abs, c, 1e-6), "max {}", m.max_abs);
-    assert!(close(m.psnr, -20.0 * c.log10(), 1e-4), "psnr {}", m.psnr);
+    assert_abs_diff_eq!(m.rmse, c, epsilon = 1e-6);
+    assert_abs_diff_eq!(m.mae, c, epsilon = 1e-6);
+    assert_abs_diff_eq!(m.max_abs, c, epsilon = 1e-6);
+    assert_abs_diff_eq!(m.psnr, -20.0 * c.log10(), epsilon = 1e-4);
     let rel = (c / 0.26 + c / 0.51 + c / 0.76) / 3.0;
-    assert!(
-        close(m.mean_rel, rel, 1e-6),
-        "mean_rel {} vs {rel}",
-        m.mean_rel
-    );
+    assert_abs_diff_eq!(m.mean_rel, rel, epsilon = 1e-6);
     assert_eq!((m.pixels, m.over_fail, m.over_warn), (48, 48, 48));
     assert_eq!(m.verdict, Verdict::Pass, "no threshold: report only");
     assert!(!m.checked);
@@ -99,7 +92,7 @@ fn max_error_is_found_at_the_planted_pixel() {
     let m = oracle::compare(&reference, &image, &Options::with_thresholds(thresholds)).unwrap();
     assert_eq!((m.max_at.x, m.max_at.y, m.max_at.channel), (6, 3, 1));
     assert_eq!((m.max_at.reference, m.max_at.image), (before, after));
-    assert!(close(m.max_abs, f64::from(after - before), 0.0));
+    assert_eq!(m.max_abs, f64::from(after - before));
     assert_eq!((m.over_fail, m.over_warn), (1, 1));
     assert_eq!(m.verdict, Verdict::Failure);
     let json = oracle::json(&m);
@@ -190,8 +183,9 @@ fn compare_prints_the_figures_idiff_prints() {
     );
     let want = idiff_figures(&a, &b, 0.02, 0.04);
     let m = oracle::compare(&a, &b, &Options::default()).unwrap();
-    assert!(close(m.mae, want.mean, 1e-12) && close(m.rmse, want.rms, 1e-12));
-    assert!(close(m.psnr, want.psnr, 1e-9));
+    assert_abs_diff_eq!(m.mae, want.mean, epsilon = 1e-12);
+    assert_abs_diff_eq!(m.rmse, want.rms, epsilon = 1e-12);
+    assert_abs_diff_eq!(m.psnr, want.psnr, epsilon = 1e-9);
     assert_eq!(m.max_abs, want.max);
     assert_eq!((m.max_at.x, m.max_at.y, m.max_at.channel), want.at);
 
@@ -363,14 +357,17 @@ fn flip_matches_values_derived_from_the_reference_pipeline() {
     for (a, b) in pairs {
         let m = metrics(&film(32, 24, |_, _| a), &film(32, 24, |_, _| b));
         let want = flip_of_uniform(a, b);
-        assert!(
-            close(m.flip_mean, want, 1e-3),
-            "FLIP {a:?} vs {b:?}: {} but derived {want}",
-            m.flip_mean
-        );
+        assert_abs_diff_eq!(m.flip_mean, want, epsilon = 1e-3);
     }
-    // Black against white is FLIP's largest colour error short of 1.
-    assert!(flip_of_uniform([0.0; 3], [1.0; 3]) > 0.9);
+    // Black against white, FLIP's largest colour error short of 1: the
+    // figure docs/compare.md states, 0.96739, both as derived and as
+    // measured (margin 1e-4, a tenth of the agreement asked above).
+    let black_white = metrics(
+        &film(32, 24, |_, _| [0.0; 3]),
+        &film(32, 24, |_, _| [1.0; 3]),
+    );
+    assert_abs_diff_eq!(flip_of_uniform([0.0; 3], [1.0; 3]), 0.96739, epsilon = 1e-4);
+    assert_abs_diff_eq!(black_white.flip_mean, 0.96739, epsilon = 1e-4);
 }
 
 #[test]
@@ -379,9 +376,13 @@ fn flip_mean_averages_the_error_map_over_the_mask() {
     let map = oracle::flip::error_map(&a, &b, 67.0);
     let keep: Vec<bool> = (0..240).map(|i| i % 3 == 0).collect();
     let want = map.iter().step_by(3).map(|&v| f64::from(v)).sum::<f64>() / 80.0;
-    assert!(close(oracle::flip::masked_mean(&map, &keep), want, 1e-12));
+    assert_abs_diff_eq!(
+        oracle::flip::masked_mean(&map, &keep),
+        want,
+        epsilon = 1e-12
+    );
     let whole = map.iter().map(|&v| f64::from(v)).sum::<f64>() / 240.0;
-    assert!(close(metrics(&a, &b).flip_mean, whole, 1e-12));
+    assert_abs_diff_eq!(metrics(&a, &b).flip_mean, whole, epsilon = 1e-12);
 }
 
 #[test]
@@ -402,7 +403,7 @@ fn coverage_mask_compares_only_covered_pixels() {
     let m = oracle::compare(&reference, &image, &options).unwrap();
     assert_eq!((m.pixels, m.rmse, m.max_abs), (20, 0.0, 0.0));
     let unmasked = metrics(&reference, &image);
-    assert!(close(unmasked.rmse, (0.81f64 / 2.0).sqrt(), 1e-6));
+    assert_abs_diff_eq!(unmasked.rmse, (0.81f64 / 2.0).sqrt(), epsilon = 1e-6);
     let mask = film(
         10,
         4,
@@ -414,7 +415,7 @@ fn coverage_mask_compares_only_covered_pixels() {
     };
     let m = oracle::compare(&reference, &image, &options).unwrap();
     assert_eq!(m.pixels, 1);
-    assert!(close(m.max_abs, 0.9, 1e-6));
+    assert_abs_diff_eq!(m.max_abs, 0.9, epsilon = 1e-6);
 }
 
 #[test]
@@ -582,7 +583,7 @@ fn assert_close_returns_metrics_within_tolerance() {
     let options = Options::with_thresholds(Thresholds::default().limit(Metric::MaxAbs, 0.02));
     let dir = tempfile::tempdir().unwrap();
     let m = oracle::assert_close(&a, &b, &options, dir.path().join("h.png"));
-    assert!(close(m.max_abs, 0.01, 1e-6));
+    assert_abs_diff_eq!(m.max_abs, 0.01, epsilon = 1e-6);
     assert!(
         !dir.path().join("h.png").exists(),
         "a heatmap only on failure"
@@ -661,7 +662,7 @@ fn compare_exits_0_within_tolerance_1_over_it_and_2_on_bad_input() {
     assert_eq!(over_metric.status.code(), Some(1));
     let json: serde_json::Value = serde_json::from_slice(&over_metric.stdout).unwrap();
     assert_eq!(json["verdict"], "FAILURE");
-    assert!(close(json["rmse"].as_f64().unwrap(), 0.01, 1e-6));
+    assert_abs_diff_eq!(json["rmse"].as_f64().unwrap(), 0.01, epsilon = 1e-6);
 
     let report_only = run(&["compare", a, b]);
     assert_eq!(report_only.status.code(), Some(0));
@@ -806,7 +807,10 @@ fn numbers(v: &serde_json::Value) -> Vec<f64> {
 fn assert_all_close(got: &[f64], want: &[f64], what: &str) {
     assert_eq!(got.len(), want.len(), "{what}");
     for (i, (g, w)) in got.iter().zip(want).enumerate() {
-        assert!(close(*g, *w, 1e-12), "{what}[{i}]: {g} vs {w}");
+        assert!(
+            abs_diff_eq!(g, w, epsilon = 1e-12),
+            "{what}[{i}]: {g} vs {w}"
+        );
     }
 }
 
@@ -918,4 +922,39 @@ fn scene_json_gives_opengl_matrices_lights_and_objects() {
 fn scene_of_a_missing_file_exits_2() {
     let out = run(&["scene", "/nonexistent/scene.toml", "--json"]);
     assert_eq!(out.status.code(), Some(2));
+}
+
+/// The worked example of docs/compare.md, through the library:
+/// `reference/three_spheres.toml` rendered with shadows (the reference)
+/// and without, then compared under `--fail-above rmse=0.01`. Counts and
+/// the place of the largest difference are asserted exactly; the errors
+/// within a factor of 2 of the figures the page prints (PSNR within the
+/// 6.02 dB that a factor of 2 in RMSE makes). The render's ray counts are
+/// the closing line docs/rendering.md shows.
+#[test]
+fn the_documented_example_comparison() {
+    use phongref::pipeline::Prepared;
+    use phongref::raycast::RenderOptions;
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("reference/three_spheres.toml");
+    let prepared = Prepared::load(&scene, false).expect("the reference scene loads");
+    let (shadowed, stats) = prepared.render(&RenderOptions::default(), &|_| {});
+    let no_shadows = RenderOptions {
+        no_shadows: true,
+        ..RenderOptions::default()
+    };
+    let (free, _) = prepared.render(&no_shadows, &|_| {});
+    assert_eq!((stats.primary_rays, stats.shadow_rays), (24576, 15188));
+    let options = Options::with_thresholds(Thresholds::default().limit(Metric::Rmse, 0.01));
+    let m = oracle::compare(&shadowed, &free, &options).expect("comparable");
+    assert_eq!((m.pixels, m.over_warn, m.over_fail), (24576, 517, 517));
+    assert_eq!((m.max_at.x, m.max_at.y, m.max_at.channel), (139, 83, 0));
+    assert_relative_eq!(m.mae, 0.00658891, max_relative = 0.5);
+    assert_relative_eq!(m.rmse, 0.0467573, max_relative = 0.5);
+    assert_abs_diff_eq!(m.psnr, 26.603, epsilon = 6.03);
+    assert_relative_eq!(m.max_abs, 0.473756, max_relative = 0.5);
+    assert_relative_eq!(m.mean_rel, 0.193791, max_relative = 0.5);
+    assert_relative_eq!(m.flip_mean, 0.0277231, max_relative = 0.5);
+    assert_eq!(m.verdict, Verdict::Failure);
+    assert_eq!(m.broken.len(), 1);
+    assert!(m.broken[0].starts_with("rmse 0.0"), "{:?}", m.broken);
 }

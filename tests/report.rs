@@ -12,6 +12,7 @@ use std::process::Command;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::OnceLock;
 
+use approx::{assert_abs_diff_eq, assert_relative_eq};
 use phongref::report::{self, sweep, Config};
 use serde_json::Value;
 
@@ -126,7 +127,7 @@ fn interpolation_and_tessellation_errors_are_told_apart() {
             assert!(vs_mesh < 1e-5, "phong vs mesh {vs_mesh}");
             let tess = f(&mesh["vs_analytic"]["rmse"]);
             let total = f(&r["vs_analytic"]["rmse"]);
-            assert!((total - tess).abs() <= 1e-5, "phong {total} vs mesh {tess}");
+            assert_abs_diff_eq!(total, tess, epsilon = 1e-5);
         } else {
             assert!(vs_mesh > 1e-4, "{renderer} vs mesh {vs_mesh}");
         }
@@ -147,6 +148,16 @@ fn reference_rows_shadows_and_f32() {
     let rms = f(&r["f32_vs_f64"]["rmse"]);
     assert!(max > 0.0 && max < 1e-4, "f32 vs f64 max {max}");
     assert!(rms > 0.0 && rms <= max, "f32 vs f64 rms {rms}");
+    // The figures docs/report.md states. The reference rows are the same
+    // full-size renders with or without --quick, so these are the default
+    // report's too. Errors within a factor of 2 (max_relative = 0.5 is
+    // the band [x / 2, 2 x]), the pixel count exact.
+    assert_relative_eq!(shadows, 0.066, max_relative = 0.5);
+    let shadow_max = f(&r["shadows_left_out"]["max_abs"]);
+    assert_relative_eq!(shadow_max, 0.60, max_relative = 0.5);
+    assert_eq!(r["shadows_left_out"]["over_1e3"].as_u64(), Some(4131));
+    assert_relative_eq!(rms, 8.5e-8, max_relative = 0.5);
+    assert_relative_eq!(max, 2.6e-6, max_relative = 0.5);
     for key in ["no_shadows", "shadows", "f32_time"] {
         assert!(f(&r[key]["ms"]) > 0.0);
         assert!(r[key]["runs"].as_u64().unwrap() >= 1);
@@ -154,13 +165,18 @@ fn reference_rows_shadows_and_f32() {
     assert_eq!(json["threads"].as_u64(), Some(2));
 }
 
+/// The slopes docs/report.md states are those of the `--quick` sweep
+/// (spp 1 to 16 against 256, light samples 1 to 64 against 1024, about
+/// 2,048 pixels), within 0.05 of the stated value: the images are
+/// deterministic, so only a change of the code moves them.
 #[test]
 fn convergence_slopes_are_negative() {
     let (_, json) = quick_report();
-    for key in ["spp", "light_samples"] {
+    for (key, stated) in [("spp", -0.56), ("light_samples", -0.83)] {
         let s = &json[key];
         let slope = f(&s["slope"]);
         assert!(slope < -0.3, "{key} slope {slope}");
+        assert_abs_diff_eq!(slope, stated, epsilon = 0.05);
         let points = s["points"].as_array().expect("points");
         assert!(points.len() >= 3);
         let first = f(&points[0]["errors"]["rmse"]);
@@ -380,4 +396,52 @@ fn the_report_counts_nan_and_saturated_values() {
     assert!(json["repairs"]["first_nan"].is_null());
     let md = std::fs::read_to_string(dir.join("report.md")).expect("report.md");
     assert!(md.contains("0 NaN values"), "report.md states the counts");
+}
+
+/// The table of docs/report.md: the default report's first and last
+/// tessellation levels (uv 4 x 8 and 128 x 256 spheres, plane grids of 8 x 8
+/// and 128 x 128 quads: 176 and 97,792 triangles), computed by
+/// `report::run` with only those two levels and a token convergence sweep
+/// (the table does not depend on it). Triangle counts exact; every RMSE
+/// within a factor of 2 of the stated figure (max_relative = 0.5 is the
+/// band [x / 2, 2 x]).
+#[test]
+fn the_documented_table_at_176_and_97792_triangles() {
+    let scene = report::default_scene().expect("the built-in scene parses");
+    let config = Config {
+        levels: vec![4, 128],
+        max_runs: 1,
+        spp_series: vec![1, 4],
+        spp_reference: 16,
+        light_series: vec![1, 4],
+        light_reference: 16,
+        convergence_pixels: 400,
+        ..Config::new(false)
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let r = report::run(&scene, "table", &config, tmp.path(), &|_| {}).expect("report runs");
+    let triangles: Vec<u64> = r.levels.iter().map(|l| l.triangles).collect();
+    assert_eq!(triangles, [176, 97_792]);
+    // renderer: RMSE against the analytic reference, then against the ray
+    // cast of the same mesh, at 176 and at 97,792 triangles.
+    let table = [
+        ("flat", [0.0645, 0.00226], Some([0.0408, 0.00226])),
+        ("gouraud", [0.0607, 0.00108], Some([0.0321, 0.00108])),
+        ("phong", [0.0517, 1.77e-5], Some([8.5e-8, 8.5e-8])),
+        ("raycast_mesh", [0.0517, 1.77e-5], None),
+    ];
+    for (renderer, analytic, mesh) in table {
+        for level in 0..2 {
+            let row = r
+                .row(renderer, level)
+                .expect("a row per renderer and level");
+            assert_relative_eq!(row.vs_analytic.rmse, analytic[level], max_relative = 0.5);
+            match (mesh, &row.vs_mesh) {
+                (Some(m), Some(e)) => assert_relative_eq!(e.rmse, m[level], max_relative = 0.5),
+                (None, None) => {}
+                _ => panic!("{renderer}: a mesh row where none is stated, or none where one is"),
+            }
+        }
+    }
+    assert_eq!(r.repairs.nan_values, 0);
 }
