@@ -3,6 +3,7 @@
 
 mod common;
 
+use approx::assert_relative_eq;
 use phongref::film::Film;
 use phongref::raycast::RenderOptions;
 
@@ -52,6 +53,11 @@ fn render_with(src: &str, light_samples: Option<u32>, spp: Option<u32>) -> Film 
 
 /// Centre pixel of a disk light of radius R at height h with f_att = 1/d^2:
 /// the mean over the disk of cos(theta) / d^2 is (2 / R^2)(1 - h / sqrt(h^2 + R^2)).
+///
+/// The errors at 1, 4, 16, 64, 256 and 1024 samples are the figures
+/// docs/numerics.md states, each asserted within a factor of 2 either way
+/// (max_relative = 0.5 is the band [x / 2, 2 x]): the sample positions are
+/// a fixed hash, so the errors are a property of the code.
 #[test]
 fn disk_light_converges_to_the_closed_form_irradiance() {
     let (h, r) = (2.0f64, 1.5f64);
@@ -68,12 +74,14 @@ attenuation = [0.0, 0.0, 1.0]"#
         "",
     );
     let exact = 0.1 + 0.5 * (2.0 / (r * r)) * (1.0 - h / (h * h + r * r).sqrt());
+    let stated = [1.6e-2, 1.9e-3, 2.9e-3, 9.5e-5, 2.9e-4, 3.5e-5];
     let mut errors = Vec::new();
-    for n in [1, 4, 16, 64, 256, 1024] {
+    for (n, stated) in [1, 4, 16, 64, 256, 1024].into_iter().zip(stated) {
         let film = render_with(&src, Some(n), None);
-        errors.push(((film.pixel(16, 16)[0] as f64) - exact).abs());
+        let error = ((film.pixel(16, 16)[0] as f64) - exact).abs();
+        assert_relative_eq!(error, stated, max_relative = 0.5);
+        errors.push(error);
     }
-    eprintln!("disk light, centre pixel: |error| at 1..1024 samples = {errors:?}");
     // Converged at 1024 stratified samples (the integrand is smooth).
     assert!(errors[5] < 2e-4 * exact, "errors {errors:?}, exact {exact}");
     // The error falls as samples grow.
@@ -103,7 +111,7 @@ attenuation = [0.0, 0.0, 1.0]"#;
     let a = common::render(&top_down(rect, ""));
     let b = common::render(&top_down(point, ""));
     for (x, y) in a.rgb.iter().zip(&b.rgb) {
-        assert!((x - y).abs() <= 1e-4 * y.abs(), "{x} vs {y}");
+        assert_relative_eq!(x, y, max_relative = 1e-4);
     }
 }
 
@@ -195,7 +203,7 @@ samples = 1024"#;
     // sphere is (c - p).n / D^3 (the field of a uniform shell), D = 4.
     let exact = 0.1 + 0.5 * (4.0 / 64.0);
     let got = film.pixel(16, 16)[0] as f64;
-    assert!((got - exact).abs() < 1e-3 * exact, "{got} vs {exact}");
+    assert_relative_eq!(got, exact, max_relative = 1e-3);
 }
 
 #[test]

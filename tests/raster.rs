@@ -4,6 +4,7 @@
 
 use std::path::Path;
 
+use approx::{abs_diff_eq, assert_abs_diff_eq, assert_relative_eq};
 use glam::DVec3;
 use phongref::film::Film;
 use phongref::geometry::Geometry;
@@ -180,25 +181,39 @@ fn assert_same_coverage(s: &Scene, a: &Film, b: &Film) -> usize {
     covered
 }
 
+/// How two films differ on the pixels both cover.
+struct Agreement {
+    /// Pixels compared.
+    pixels: usize,
+    /// The largest channel difference.
+    max: f64,
+    /// The RMS channel difference.
+    rms: f64,
+}
+
 /// Asserts every pixel both films cover agrees within `tol` per channel;
-/// returns how many were compared.
-fn assert_close_where_both_cover(a: &Film, b: &Film, tol: f32) -> usize {
-    let mut n = 0;
+/// returns how many were compared and how far they differ.
+fn assert_close_where_both_cover(a: &Film, b: &Film, tol: f32) -> Agreement {
+    let (mut pixels, mut max, mut sq) = (0, 0.0f64, 0.0f64);
     for i in 0..a.alpha.len() {
         if a.alpha[i] == 1.0 && b.alpha[i] == 1.0 {
-            n += 1;
+            pixels += 1;
             for c in 0..3 {
                 let (x, y) = (a.rgb[3 * i + c], b.rgb[3 * i + c]);
                 assert!(
-                    (x - y).abs() <= tol,
+                    abs_diff_eq!(x, y, epsilon = tol),
                     "pixel ({}, {}) channel {c}: {x} vs {y}",
                     i as u32 % a.width,
                     i as u32 / a.width
                 );
+                let d = f64::from(x) - f64::from(y);
+                max = max.max(d.abs());
+                sq += d * d;
             }
         }
     }
-    n
+    let rms = (sq / (3 * pixels.max(1)) as f64).sqrt();
+    Agreement { pixels, max, rms }
 }
 
 const CAMERA: &str = r#"
@@ -401,18 +416,28 @@ fn a_grid_tiling_the_screen_covers_every_pixel_exactly_once() {
     }
 }
 
+/// Phong mode against the ray cast of the same triangles: every channel
+/// within 1e-4, and the largest and RMS differences docs/rendering.md
+/// states (f32 rounding), each within a factor of 2 either way
+/// (max_relative = 0.5 is the band [x / 2, 2 x]).
 #[test]
 fn phong_mode_equals_the_tessellated_ray_cast_without_shadows() {
-    for render in [
-        "model = \"blinn\"\ntwo_sided = true",
-        "model = \"phong\"\ntwo_sided = true",
-        "model = \"blinn\"\ntwo_sided = false",
+    for (render, stated_max, stated_rms) in [
+        ("model = \"blinn\"\ntwo_sided = true", 2.3e-6, 9.8e-8),
+        ("model = \"phong\"\ntwo_sided = true", 1.2e-6, 8.2e-8),
+        ("model = \"blinn\"\ntwo_sided = false", 2.3e-6, 8.5e-8),
     ] {
         let s = scene(&objects_scene(render));
         let film = raster(&s, Mode::Phong);
         let reference = ray_cast(&s);
-        let n = assert_close_where_both_cover(&film, &reference, 1e-4);
-        assert!(n > 2000, "{n} pixels compared");
+        let agreement = assert_close_where_both_cover(&film, &reference, 1e-4);
+        assert!(
+            agreement.pixels > 2000,
+            "{} pixels compared",
+            agreement.pixels
+        );
+        assert_relative_eq!(agreement.max, stated_max, max_relative = 0.5);
+        assert_relative_eq!(agreement.rms, stated_rms, max_relative = 0.5);
     }
 }
 
@@ -494,7 +519,7 @@ fn flat_pixels_hold_the_colour_of_their_triangles_centroid() {
                 let got = film.pixel(i, j);
                 for c in 0..3 {
                     assert!(
-                        (got[c] - want[c]).abs() <= 1e-6,
+                        abs_diff_eq!(got[c], want[c], epsilon = 1e-6),
                         "({i}, {j}): {got:?} vs {want:?}"
                     );
                 }
@@ -572,7 +597,7 @@ fn gouraud_pixel_on_a_vertex_holds_the_vertex_evaluation() {
     // Phong shading agrees there too: both evaluate at the vertex.
     let phong = r.draw(Mode::Phong).0;
     for (got, want) in phong.pixel(32, 32).iter().zip(want) {
-        assert!((got - want).abs() < 1e-6);
+        assert_abs_diff_eq!(*got, want, epsilon = 1e-6);
     }
 }
 
@@ -634,7 +659,10 @@ material = "m"
             let affine = screen_weights(&sv, p);
             for c in 0..3 {
                 let want: f64 = (0..3).map(|k| b[k] * vc[k][c] as f64).sum();
-                assert!((got[c] as f64 - want).abs() < 2e-6, "({i}, {j}) {got:?}");
+                assert!(
+                    abs_diff_eq!(got[c] as f64, want, epsilon = 2e-6),
+                    "({i}, {j}) {got:?}"
+                );
                 let flat: f64 = (0..3).map(|k| affine[k] * vc[k][c] as f64).sum();
                 max_affine_error = max_affine_error.max((flat - want).abs());
             }
@@ -801,7 +829,7 @@ material = "m"
             let got = film.pixel(i, j);
             for c in 0..3 {
                 assert!(
-                    (got[c] - want[c]).abs() < 1e-5,
+                    abs_diff_eq!(got[c], want[c], epsilon = 1e-5),
                     "({i}, {j}) {got:?} {want:?}"
                 );
             }

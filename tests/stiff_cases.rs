@@ -3,6 +3,7 @@
 
 mod common;
 
+use approx::{abs_diff_eq, assert_abs_diff_eq, assert_relative_eq};
 use glam::DVec3;
 use phongref::accel::{Accel, Ray64};
 use phongref::film::Film;
@@ -69,9 +70,21 @@ fn exact_cos_pow(b: f64, n: f64) -> f64 {
     (n * (-2.0 * s * s).ln_1p()).exp()
 }
 
+/// The relative errors docs/numerics.md states, at the highlight's half
+/// maximum: `(n, f64, f32)`. A single evaluation's rounding, so the margin
+/// is a factor of 3 either way (max_relative = 2/3 is the band
+/// [x / 3, 3 x]); where the figure is a last-bit error (n = 1 in f64, and
+/// f32 up to n = 1), whose size the platform's libm decides, it is an
+/// upper bound of 3 x only.
+const SHININESS_ERRORS: [(f64, f64, f64); 4] = [
+    (1.0, 2.9e-16, 4.7e-8),
+    (1e4, 5.2e-13, 2.1e-4),
+    (1e6, 4.6e-11, 2.2e-2),
+    (1e9, 9.2e-9, 1.0),
+];
+
 #[test]
 fn huge_and_tiny_shininess_is_finite_and_matches_high_precision() {
-    let mut report = Vec::new();
     for n in [0.0f64, 1e-6, 1.0, 1e4, 1e6, 1e9] {
         // The half angle where cos^n is about 1/2: the steepest, most
         // rounding-sensitive part of the highlight (and b = 0.3 for small n).
@@ -86,20 +99,22 @@ fn huge_and_tiny_shininess_is_finite_and_matches_high_precision() {
         // Conditioning: cos(b) carries ~2 ulps of rounding from the vectors,
         // which the power multiplies by n.
         let bound = (n.max(1.0) * 4.0 * f64::EPSILON) * exact + 1e-15;
-        assert!((got - exact).abs() <= bound, "n = {n}: {got} vs {exact}");
+        assert_abs_diff_eq!(got, exact, epsilon = bound);
         let (nn, l, v) = vectors::<f32>(b);
         let got32 = specular_factor(Model::Blinn, nn, v, l, 1.0, n as f32) as f64;
         assert!(got32.is_finite() && (0.0..=1.0).contains(&got32));
-        report.push(format!(
-            "n={n:e}: f64 rel err {:.1e}, f32 rel err {:.1e}",
-            (got - exact).abs() / exact,
-            (got32 - exact).abs() / exact
-        ));
+        let (err64, err32) = ((got - exact).abs() / exact, (got32 - exact).abs() / exact);
+        let Some(&(_, stated64, stated32)) = SHININESS_ERRORS.iter().find(|s| s.0 == n) else {
+            continue;
+        };
+        if n <= 1.0 {
+            assert!(err64 <= 3.0 * stated64, "n = {n}: f64 error {err64:.1e}");
+            assert!(err32 <= 3.0 * stated32, "n = {n}: f32 error {err32:.1e}");
+        } else {
+            assert_relative_eq!(err64, stated64, max_relative = 2.0 / 3.0);
+            assert_relative_eq!(err32, stated32, max_relative = 2.0 / 3.0);
+        }
     }
-    eprintln!(
-        "specular power at the highlight's half-maximum: {}",
-        report.join("; ")
-    );
     // Rendered: every shininess, both precisions, finite everywhere.
     for n in ["0.0", "1e-6", "1.0", "1e4", "1e6", "1e9"] {
         let src = include_str!("../reference/single_sphere.toml")
@@ -181,10 +196,7 @@ fn light_touching_the_surface_is_finite_with_k0_zero() {
             // f_att = 1 / max(d^2, 1e-12), d as the coordinates hold it.
             let d = (3.0 + d) - 3.0;
             let expect = 1.0 / (d * d).max(1e-12);
-            assert!(
-                (inc.intensity.x - expect).abs() <= 1e-12 * expect,
-                "d = {d}"
-            );
+            assert_relative_eq!(inc.intensity.x, expect, max_relative = 1e-12);
         }
         let light32: Light<f32> = light.cast();
         let inc32 = light32.incident(p.cast(), [0.0; 2]);
@@ -276,7 +288,7 @@ mesh = "{}"
     // Triangle 1 is lit as with its face normal: kd * 1 + ka * Ia.
     let film = &a;
     let centre = film.pixel(13, 11);
-    assert!((centre[0] - (0.8 + 0.02)).abs() < 1e-6, "{centre:?}");
+    assert_abs_diff_eq!(centre[0], 0.8 + 0.02, epsilon = 1e-6);
 }
 
 #[test]
@@ -304,7 +316,7 @@ fn spot_exponents_cutoffs_and_the_cone_edge() {
     let dir = v3(phi.sin(), phi.cos(), 0.0);
     let f = cone(Some(0.5), 1e4).factor(dir);
     let exact = exact_cos_pow(phi, 1e4);
-    assert!((f - exact).abs() < 1e-11, "{f} vs {exact}");
+    assert_abs_diff_eq!(f, exact, epsilon = 1e-11);
     // Rendered: cutoff 90 and 180, exponent 0 and 1e4, finite.
     for (cutoff, exponent) in [
         (90.0, 0.0),
@@ -455,13 +467,16 @@ fn far_from_origin_and_rescaled_scenes_agree_and_show_no_acne() {
             .rgb
             .chunks(3)
             .zip(base.rgb.chunks(3))
-            .filter(|(a, b)| a.iter().zip(*b).any(|(x, y)| (x - y).abs() > 1e-5))
+            .filter(|(a, b)| {
+                a.iter()
+                    .zip(*b)
+                    .any(|(x, y)| !abs_diff_eq!(x, y, epsilon = 1e-5))
+            })
             .count();
-        eprintln!(
-            "scale {s}, offset {t}: {off} of {} pixels differ by more than 1e-5",
-            base.alpha.len()
+        assert_eq!(
+            off, 0,
+            "scale {s}, offset {t}: pixels differ by more than 1e-5"
         );
-        assert!(off == 0, "scale {s}, offset {t}: {off} pixels differ");
     }
 }
 
@@ -653,17 +668,19 @@ fn hanika_terminator_removes_the_faceted_shadow_band() {
         film.rgb
             .iter()
             .zip(&free.rgb)
-            .filter(|(a, b)| (**a - **b).abs() > 1e-3)
+            .filter(|(a, b)| !abs_diff_eq!(**a, **b, epsilon = 1e-3))
             .count()
     };
+    // The counts docs/numerics.md states, exactly: the coarse sphere shows
+    // the artefact in 617 channel values with plain shadow rays, none with
+    // the method.
     let plain = count(&render(true, Terminator::None));
     let hanika = count(&render(true, Terminator::Hanika));
-    eprintln!("terminator artefact values (> 1e-3): plain {plain}, hanika {hanika}");
-    assert!(
-        plain > 100,
-        "the coarse sphere shows the artefact with plain shadow rays: {plain}"
+    assert_eq!(
+        plain, 617,
+        "channel values over 1e-3 with plain shadow rays"
     );
-    assert!(hanika * 20 <= plain, "hanika {hanika} vs plain {plain}");
+    assert_eq!(hanika, 0, "channel values over 1e-3 with the Hanika lift");
 }
 
 #[test]
@@ -707,15 +724,21 @@ fn camera_inside_objects_behind_and_extreme_fields_of_view() {
     }
 }
 
+/// f32 against f64, the largest and the RMS channel difference per
+/// reference scene, as docs/numerics.md states them: `(scene, max, rms)`.
+/// Each within a factor of 2 either way (max_relative = 0.5 is the band
+/// [x / 2, 2 x]).
+const F32_AGAINST_F64: [(&str, f64, f64); 5] = [
+    ("single_sphere", 1.6e-6, 7.9e-8),
+    ("three_spheres", 5.5e-6, 6.7e-8),
+    ("coefficients", 1.4e-5, 1.3e-7),
+    ("every_light", 3.6e-7, 4.7e-8),
+    ("report_default", 2.6e-6, 8.5e-8),
+];
+
 #[test]
 fn f32_against_f64_on_the_reference_scenes() {
-    let mut lines = Vec::new();
-    for name in [
-        "single_sphere",
-        "three_spheres",
-        "coefficients",
-        "every_light",
-    ] {
+    for (name, stated_max, stated_rms) in F32_AGAINST_F64 {
         let src =
             std::fs::read_to_string(common::reference_dir().join(format!("{name}.toml"))).unwrap();
         let (a, b) = render_both(&src);
@@ -730,9 +753,10 @@ fn f32_against_f64_on_the_reference_scenes() {
         // f32 evaluation of the same equation: the rounding of a cosine
         // (~1e-7) times the exponent (up to 200 here).
         assert!(max < 1e-4, "{name}: max {max}");
-        lines.push(format!("{name}: max {max:.2e}, rms {rms:.2e}"));
+        assert!(nan_free(&a) && nan_free(&b), "{name}");
+        assert_relative_eq!(max, stated_max, max_relative = 0.5);
+        assert_relative_eq!(rms, stated_rms, max_relative = 0.5);
     }
-    eprintln!("f32 vs f64: {}", lines.join("; "));
 }
 
 /// The counts cannot pass by construction: a NaN coefficient (which the
