@@ -1,5 +1,5 @@
 //! Criterion benchmarks of the BVH: build, and the three workloads of
-//! BVH_BENCH.md (a slice of each, so an iteration stays short) on
+//! docs/bvh-bench.md (a slice of each, so an iteration stays short) on
 //! procedural meshes, and on `$PHONGREF_BENCH_MESH` when it names an OBJ.
 //! The renderer's fast path (`cwbvh`) runs always; Embree too with
 //! `--features embree`.

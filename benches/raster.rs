@@ -1,8 +1,10 @@
 //! One 1024 x 1024 frame in `gouraud` and `phong` mode: a procedural mesh
 //! (a finely tessellated sphere on a floor), and the OBJ named by
-//! `$PHONGREF_BENCH_MESH` when set (framed as in BVH_BENCH.md, two lights).
+//! `$PHONGREF_BENCH_MESH` when set (framed by the camera of
+//! docs/bvh-bench.md, two lights).
 //!
-//! `cargo bench --bench raster`; `PHONGREF_BENCH_MESH=../shared/meshes/dragon.obj cargo bench --bench raster`.
+//! `cargo bench --bench raster`; `PHONGREF_BENCH_MESH=path/to/mesh.obj cargo bench --bench raster`
+//! (docs/benchmarks.md names the meshes its figures use).
 
 use std::path::{Path, PathBuf};
 
@@ -69,7 +71,7 @@ material = "m"
     Scene::from_source(Path::new("procedural.toml"), &src).expect("procedural scene")
 }
 
-/// The mesh at `path`, framed by BVH_BENCH.md's camera: eye at
+/// The mesh at `path`, framed by docs/bvh-bench.md's camera: eye at
 /// c + r (0, 0.3, 2.5) looking at c, fov 45.
 fn mesh_scene(path: &Path) -> Scene {
     let mesh = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());

@@ -1,4 +1,4 @@
-//! The BVH traversal benchmark of `BVH_BENCH.md`: three fixed ray
+//! The BVH traversal benchmark of `docs/bvh-bench.md`: three fixed ray
 //! workloads (primary, shadow, incoherent) over an OBJ mesh, run by every
 //! backend — the renderer's own accelerator, obvhs' BVHs, the `bvh` crate
 //! and (with the `embree` feature) Embree 3 — with their hit counts checked

@@ -5,7 +5,7 @@
 
 use glam::{DMat4, DVec3, DVec4};
 
-/// A validated camera (see SCENE_FORMAT.md, "Coordinate system and camera").
+/// A validated camera (see docs/scene-format.md, "Camera").
 #[derive(Clone, Debug, PartialEq)]
 pub struct Camera {
     /// Eye position.

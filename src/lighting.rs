@@ -1,4 +1,4 @@
-//! The lighting equation of SCENE_FORMAT.md, and nothing else.
+//! The lighting equation of docs/scene-format.md, and nothing else.
 //!
 //! ```text
 //! color = emission + ka * I_a

@@ -43,7 +43,7 @@ enum Command {
     /// Sweep shading modes and tessellations against the reference: error
     /// against run time, tables, plots, images and an HTML page.
     Report(ReportArgs),
-    /// Benchmark BVH traversal on a mesh (the workloads of BVH_BENCH.md).
+    /// Benchmark BVH traversal on a mesh (the workloads of docs/bvh-bench.md).
     BvhBench(BenchArgs),
 }
 

@@ -130,9 +130,10 @@ type Ahead = Vec<Vec<[Option<bool>; PACKET]>>;
 
 /// Scenes with fewer triangles are traced one ray at a time: a packet
 /// saves traversal work, and a tree this small (or one of analytic
-/// spheres, whose obvhs traversal is per ray anyway) has little to save;
-/// measured, packets cost 3% on a sphere and a plane and save 25% on the
-/// dragon. The image is the same either way.
+/// spheres, whose obvhs traversal is per ray anyway) has little to save,
+/// so there packets cost more than they gain (measured: see
+/// docs/benchmarks.md, "Packets in the renderer"). The image is the same
+/// either way.
 const PACKET_TRIANGLES: usize = 256;
 
 /// Tile edge in pixels: small enough to balance two threads on a 64-pixel

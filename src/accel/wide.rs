@@ -2,10 +2,10 @@
 //! f32 boxes and triangles stored in leaf order, four to a block, with the
 //! vertices laid out for a SIMD watertight test.
 //!
-//! The tree is built by obvhs (PLOC, reinsertion, SAH leaf collapse) and
-//! widened here by repeatedly opening the largest child, as Embree and
-//! Wald et al. ("Getting Rid of Packets", 2008) do. Traversal is the
-//! classic single-ray one of Embree's BVH8: all eight boxes at once, the
+//! The tree is built by obvhs (PLOC, reinsertion) and collapsed here into
+//! 8-wide nodes by the SAH-optimal dynamic program of Ylitie et al.
+//! (`collapse.rs`), leaves costed in blocks of four triangles. Traversal is
+//! the classic single-ray one of Embree's BVH8: all eight boxes at once, the
 //! hit children visited nearest first, stack entries culled by their entry
 //! distance. The kernels exist twice, AVX2+FMA (chosen at run time) and
 //! portable scalar code with the same arithmetic.

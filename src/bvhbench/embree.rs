@@ -1,7 +1,7 @@
 //! Embree 3 as the benchmark's anchor: a minimal FFI to the system
 //! `libembree3` (Debian: `libembree-dev`), one triangle geometry built with
 //! `RTC_BUILD_QUALITY_HIGH`, traced one ray at a time with `rtcIntersect1`
-//! and `rtcOccluded1`, as BVH_BENCH.md prescribes.
+//! and `rtcOccluded1`, as docs/bvh-bench.md prescribes.
 
 use std::ffi::{c_char, c_uint, c_void, CString};
 

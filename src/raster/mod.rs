@@ -42,7 +42,8 @@ use crate::scene::Scene;
 use coverage::{Counter, Coverage, DepthBuffer, Viewport, EMPTY};
 use mesh::IndexedMesh;
 
-/// A rasterizer shading mode (SCENE_FORMAT.md, "Shading modes").
+/// A rasterizer shading mode (docs/scene-format.md, "Shading modes of the
+/// rasterizer").
 #[derive(
     Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize, clap::ValueEnum,
 )]

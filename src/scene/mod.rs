@@ -1,4 +1,4 @@
-//! Scenes: the file format of SCENE_FORMAT.md, parsed, validated and
+//! Scenes: the file format of docs/scene-format.md, parsed, validated and
 //! resolved into plain typed values that everything after can trust.
 //!
 //! [`Scene::load`] reads a `.toml` (or `.json`) file, rejects unknown keys

@@ -1,4 +1,4 @@
-//! The scene file schema: exactly the keys of SCENE_FORMAT.md, as serde
+//! The scene file schema: exactly the keys of docs/scene-format.md, as serde
 //! types. Unknown keys are rejected here; values are checked in
 //! [`super::validate`].
 //!

@@ -1,5 +1,5 @@
 //! From the parsed schema to a [`Scene`]: every range check of
-//! SCENE_FORMAT.md, defaults applied, names resolved, meshes loaded.
+//! docs/scene-format.md, defaults applied, names resolved, meshes loaded.
 
 use std::collections::HashMap;
 use std::path::Path;

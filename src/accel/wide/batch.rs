@@ -4,11 +4,11 @@
 //! consecutive rays that point the same way go through the packet
 //! traversal (see [`Wide::closest_packet`]); the others are traced
 //! [`STREAM`](super::STREAM) at a time, interleaved a node visit at a time
-//! (see [`Wide::closest_stream`]). Measured on the dragon, one thread, best
-//! of nine: packets trace camera rays 1.5x and shadow rays 1.3x as fast as
-//! streams, which beat one ray at a time by about 2x on incoherent rays
-//! (they wait on memory) and 10% on coherent ones. Sorting incoherent rays
-//! (by octant and origin) first was measured too, and lost.
+//! (see [`Wide::closest_stream`]). Packets win on coherent rays, which
+//! share most of their nodes; streams win on incoherent rays, which wait
+//! on memory; each beats one ray at a time on its own kind of rays.
+//! Sorting incoherent rays (by octant and origin) first was tried too, and
+//! lost. The measurements are in docs/benchmarks.md, "Traversal design".
 
 use glam::Vec3;
 use rayon::prelude::*;
