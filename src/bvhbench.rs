@@ -289,7 +289,7 @@ pub const BACKENDS: &[&str] = &[
     "embree",
 ];
 
-/// What each backend is, for `--help` and the README.
+/// What each backend is, in one line (docs/bvh-bench.md says more).
 pub fn describe(name: &str) -> &'static str {
     match name {
         "cwbvh" => "the renderer's wide BVH (crate::accel::Wide) in f32: packets and streams",
