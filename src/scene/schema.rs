@@ -1,6 +1,6 @@
 //! The scene file schema: exactly the keys of docs/scene-format.md, as serde
 //! types. Unknown keys are rejected here; values are checked in
-//! [`super::validate`].
+//! `scene/validate.rs`.
 //!
 //! Lights and objects are flat records (every key optional) rather than
 //! tagged enums, so that the parser can name an unknown key and its line;
