@@ -1,4 +1,4 @@
-//! The BVH traversal benchmark of `BVH_BENCH.md`: three fixed ray
+//! The BVH traversal benchmark of `docs/bvh-bench.md`: three fixed ray
 //! workloads (primary, shadow, incoherent) over an OBJ mesh, run by every
 //! backend — the renderer's own accelerator, obvhs' BVHs, the `bvh` crate
 //! and (with the `embree` feature) Embree 3 — with their hit counts checked
@@ -289,7 +289,7 @@ pub const BACKENDS: &[&str] = &[
     "embree",
 ];
 
-/// What each backend is, for `--help` and the README.
+/// What each backend is, in one line (docs/bvh-bench.md says more).
 pub fn describe(name: &str) -> &'static str {
     match name {
         "cwbvh" => "the renderer's wide BVH (crate::accel::Wide) in f32: packets and streams",
