@@ -21,9 +21,12 @@
 //! Every pass is parallel on rayon and every pixel is a pure function of the
 //! scene, so the image has the same bits on any number of threads.
 
+mod clipping;
 mod coverage;
 mod mesh;
+mod predicates;
 mod resolve;
+mod scan;
 
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 use std::sync::Mutex;
