@@ -1,5 +1,5 @@
 //! Every reference scene against its small golden EXR (PHONGREF_BLESS=1
-//! rewrites them), and the image-file contract: channels, coverage,
+//! rewrites them, then fails the run), and the image-file contract: channels, coverage,
 //! header attributes, PNG quantisation; identical bits on 1 and 2 threads
 //! and with packets or one ray at a time.
 
@@ -30,7 +30,9 @@ fn render_file(path: &Path) -> (Film, Prepared) {
 
 /// Goldens are f32 EXRs of f64 renders: across platforms libm may differ in
 /// the last bits, so compare within 1e-5 absolute, with the image's own
-/// coverage identical.
+/// coverage identical. A NaN on either side fails. With PHONGREF_BLESS set
+/// the goldens are rewritten and the test fails, so that a bless run is
+/// never a pass: the run must be repeated without it.
 #[test]
 fn reference_scenes_match_golden_images() {
     let scenes = reference_scenes();
@@ -38,9 +40,10 @@ fn reference_scenes_match_golden_images() {
         scenes.len() >= 7,
         "the issue asks for at least 7 reference scenes"
     );
-    for scene in scenes {
+    let bless = std::env::var_os("PHONGREF_BLESS").is_some();
+    for scene in &scenes {
         let name = scene.file_stem().unwrap().to_string_lossy().to_string();
-        let (film, prepared) = render_file(&scene);
+        let (film, prepared) = render_file(scene);
         assert!(
             film.width <= 256 && film.height <= 256,
             "{name}: goldens stay small"
@@ -48,9 +51,10 @@ fn reference_scenes_match_golden_images() {
         let golden = common::reference_dir()
             .join("golden")
             .join(format!("{name}.exr"));
-        if std::env::var_os("PHONGREF_BLESS").is_some() {
+        if bless {
             film.write_exr(&golden, &exr_attributes(&prepared.scene, "golden"))
                 .unwrap();
+            continue;
         }
         let expected = Film::read_exr(&golden)
             .unwrap_or_else(|e| panic!("{name}: {e} (bless with PHONGREF_BLESS=1)"));
@@ -60,17 +64,40 @@ fn reference_scenes_match_golden_images() {
             "{name}"
         );
         assert_eq!(expected.alpha, film.alpha, "{name}: coverage");
-        let worst = expected
-            .rgb
-            .iter()
-            .zip(&film.rgb)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0f32, f32::max);
+        let worst = common::max_abs_diff(&expected.rgb, &film.rgb);
         assert!(
             worst <= 1e-5,
-            "{name}: max difference {worst} from the golden image"
+            "{name}: max difference {worst} from the golden image (NaN: a NaN on either side)"
         );
     }
+    assert!(
+        !bless,
+        "PHONGREF_BLESS: rewrote the {} goldens in reference/golden; \
+         run the tests again without PHONGREF_BLESS to check them",
+        scenes.len()
+    );
+}
+
+/// The image difference used above propagates NaN from either side (a
+/// NaN-dropping max, `fold(0.0, f32::max)`, would pass it as 0).
+#[test]
+fn image_difference_propagates_nan() {
+    let a = [0.25f32, 0.5, 1.0];
+    assert_eq!(common::max_abs_diff(&a, &[0.25, 0.75, 1.0]), 0.25);
+    for k in 0..3 {
+        let mut b = a;
+        b[k] = f32::NAN;
+        assert!(
+            common::max_abs_diff(&a, &b).is_nan(),
+            "NaN at {k} on the right"
+        );
+        assert!(
+            common::max_abs_diff(&b, &a).is_nan(),
+            "NaN at {k} on the left"
+        );
+    }
+    let inf = [f32::INFINITY; 3];
+    assert!(common::max_abs_diff(&inf, &inf).is_nan(), "inf - inf");
 }
 
 #[test]

@@ -2,6 +2,8 @@
 //! independent camera, and the generated OBJ/MTL of `reference/meshes`.
 #![allow(dead_code, clippy::too_many_arguments)]
 
+pub mod independent;
+
 use std::path::{Path, PathBuf};
 
 use glam::DVec3;
@@ -98,6 +100,22 @@ pub fn blinn_phong(
         }
     }
     c
+}
+
+/// The largest |a - b| over paired values, NaN when either side holds a NaN
+/// (or both an infinity of one sign): `fold(0.0, f32::max)` would drop it.
+pub fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len(), "images of different sizes");
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, |m, d| {
+            if m.is_nan() || d.is_nan() {
+                f32::NAN
+            } else {
+                m.max(d)
+            }
+        })
 }
 
 /// Asserts `a` equals `b` per channel within relative `rel` (absolute near 0).

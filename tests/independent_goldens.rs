@@ -1,0 +1,401 @@
+//! Every reference scene with a golden, rendered by phongref and read from
+//! its golden EXR, against the independent caster of
+//! `tests/common/independent.rs` (written from SCENE_FORMAT.md, sharing
+//! nothing with the renderer but the parsed scene's numbers).
+//!
+//! Pixels are compared where the pixel and its 8 neighbours hit the same
+//! smooth piece (object, mesh polygon, side) with the same shadow state
+//! (which lights reach it): there both sides evaluate the same smooth
+//! function, so they must agree to rounding, per channel within 1e-5
+//! absolute or 1e-5 relative above 1 (`approx::relative_eq!` with
+//! `epsilon = 1e-5, max_relative = 1e-5`; NaN on either side fails). Such
+//! pixels must be at least 90 % of the covered ones, with the same coverage.
+//! Area lights get a tolerance derived from the sample count: see
+//! [`area_tolerance`].
+
+mod common;
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+use common::independent::{self, Image, Pixel, Quadrature, Reach};
+use phongref::film::Film;
+use phongref::pipeline::Prepared;
+use phongref::raycast::RenderOptions;
+use phongref::scene::Scene;
+
+/// Scenes whose lights are all point-like: compared at 1e-5.
+const POINT_LIT: [&str; 8] = [
+    "coefficients",
+    "highlight_blinn",
+    "highlight_phong",
+    "obj_materials",
+    "report_default",
+    "single_sphere",
+    "spotlight",
+    "three_spheres",
+];
+
+/// Every `phongref::` path the independent caster may name: the parsed
+/// scene and the plain data types of its fields.
+const ALLOWED_PHONGREF: [&str; 7] = [
+    "phongref::scene::Scene",
+    "phongref::scene::Shape",
+    "phongref::light::Light",
+    "phongref::light::Emitter",
+    "phongref::lighting::Material",
+    "phongref::lighting::Model",
+    "phongref::real::V3",
+];
+
+/// Methods of those types (and other phongref functions) that compute
+/// geometry, lighting, sampling or rays, or load scenes: the caster must
+/// not call them.
+const FORBIDDEN_CALLS: [&str; 16] = [
+    ".incident",
+    ".sample_point",
+    ".factor(",
+    ".is_area(",
+    ".cast",
+    ".frame(",
+    ".ray(",
+    ".point(",
+    ".normal(",
+    ".aspect(",
+    "default_material",
+    "opengl_default",
+    "plane_frame",
+    "_matrix(",
+    "specular_factor",
+    "::load",
+];
+
+const SOURCE: &str = include_str!("common/independent.rs");
+
+/// The caster names nothing of phongref but scene data, and calls none of
+/// its computing methods.
+#[test]
+fn independent_caster_reads_only_scene_data_from_phongref() {
+    let paths: Vec<&str> = SOURCE
+        .match_indices("phongref::")
+        .map(|(at, _)| {
+            let rest = &SOURCE[at..];
+            let end = rest
+                .find(|c: char| !(c.is_alphanumeric() || c == '_' || c == ':'))
+                .unwrap_or(rest.len());
+            &rest[..end]
+        })
+        .collect();
+    for path in &paths {
+        assert!(
+            ALLOWED_PHONGREF.contains(path),
+            "tests/common/independent.rs names `{path}`, not in the allow-list"
+        );
+    }
+    // The check sees the imports it is meant to police.
+    assert!(paths.len() >= ALLOWED_PHONGREF.len(), "{paths:?}");
+    for call in FORBIDDEN_CALLS {
+        assert!(
+            !SOURCE.contains(call),
+            "tests/common/independent.rs calls `{call}`"
+        );
+    }
+}
+
+/// No scene with a golden escapes the tests below.
+#[test]
+fn every_golden_scene_is_checked_independently() {
+    let goldens: BTreeSet<String> = std::fs::read_dir(common::reference_dir().join("golden"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "exr"))
+        .map(|p| p.file_stem().unwrap().to_string_lossy().to_string())
+        .collect();
+    let checked: BTreeSet<String> = POINT_LIT
+        .iter()
+        .chain(&["every_light"])
+        .map(|s| s.to_string())
+        .collect();
+    assert_eq!(goldens, checked);
+}
+
+fn scene_path(name: &str) -> PathBuf {
+    common::reference_dir().join(format!("{name}.toml"))
+}
+
+fn golden(name: &str) -> Film {
+    let path = common::reference_dir()
+        .join("golden")
+        .join(format!("{name}.exr"));
+    Film::read_exr(&path).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+fn phongref_render(path: &Path, options: &RenderOptions) -> Film {
+    let prepared = Prepared::load(path, false).unwrap();
+    prepared.render(options, &|_| {}).0
+}
+
+/// What a comparison found.
+struct Stats {
+    /// Interior pixels over covered pixels.
+    interior_fraction: f64,
+    /// The largest |difference| on interior pixels.
+    max_error: f64,
+    /// The largest |difference| / tolerance on interior pixels.
+    max_ratio: f64,
+}
+
+/// Compares `film` with the independent image on interior pixels, each
+/// channel within `relative_eq!(epsilon = tol(pixel, channel), max_relative
+/// = 1e-5)`; every pixel of `film` must be finite.
+fn compare(what: &str, film: &Film, img: &Image, tol: &dyn Fn(&Pixel, usize) -> f64) -> Stats {
+    assert_eq!((film.width, film.height), (img.width, img.height), "{what}");
+    let (mut covered, mut interior) = (0usize, 0usize);
+    let (mut max_error, mut max_ratio) = (0.0f64, 0.0f64);
+    for j in 0..img.height {
+        for i in 0..img.width {
+            let (p, got) = (img.at(i, j), film.pixel(i, j));
+            assert!(
+                got.iter().all(|x| x.is_finite()),
+                "{what}: pixel ({i}, {j}) is {got:?}"
+            );
+            covered += p.covered as usize;
+            if !img.interior(i, j) {
+                continue;
+            }
+            interior += p.covered as usize;
+            let alpha = if p.covered { 1.0 } else { 0.0 };
+            assert_eq!(film.coverage(i, j), alpha, "{what}: coverage at ({i}, {j})");
+            for (k, &g) in got.iter().enumerate() {
+                let (a, b, eps) = (g as f64, p.rgb[k], tol(p, k));
+                assert!(
+                    approx::relative_eq!(a, b, epsilon = eps, max_relative = 1e-5),
+                    "{what}: pixel ({i}, {j}) channel {k}: {a} against independent {b} (tolerance {eps})"
+                );
+                max_error = max_error.max((a - b).abs());
+                max_ratio = max_ratio.max((a - b).abs() / eps);
+            }
+        }
+    }
+    assert!(covered > 0, "{what}: nothing covered");
+    let interior_fraction = interior as f64 / covered as f64;
+    assert!(
+        interior_fraction >= 0.9,
+        "{what}: only {interior} of {covered} covered pixels are interior"
+    );
+    Stats {
+        interior_fraction,
+        max_error,
+        max_ratio,
+    }
+}
+
+impl std::fmt::Display for Stats {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        write!(
+            f,
+            "interior {:.1} % of covered, max error {:.2e} ({:.3} of the tolerance)",
+            100.0 * self.interior_fraction,
+            self.max_error,
+            self.max_ratio
+        )
+    }
+}
+
+/// A point-lit scene: phongref's render and the golden file, each against
+/// the independent caster within 1e-5.
+fn check_point_lit(name: &str) {
+    let path = scene_path(name);
+    let scene = Scene::load(&path).unwrap();
+    assert!(
+        scene.lights.iter().all(|l| l.samples == 1),
+        "{name} has area lights"
+    );
+    let img = independent::render(&scene);
+    let film = phongref_render(&path, &RenderOptions::default());
+    let rendered = compare(&format!("{name} (phongref)"), &film, &img, &|_, _| 1e-5);
+    let filed = compare(&format!("{name} (golden)"), &golden(name), &img, &|_, _| {
+        1e-5
+    });
+    eprintln!("{name}: phongref: {rendered}; golden: {filed}");
+}
+
+#[test]
+fn coefficients_matches_independent_caster() {
+    check_point_lit("coefficients");
+}
+
+#[test]
+fn highlight_blinn_matches_independent_caster() {
+    check_point_lit("highlight_blinn");
+}
+
+#[test]
+fn highlight_phong_matches_independent_caster() {
+    check_point_lit("highlight_phong");
+}
+
+/// The cube of `reference/meshes/two_tone.obj`, read by the caster's own
+/// OBJ/MTL reader and intersected by its own Moller-Trumbore test.
+#[test]
+fn obj_materials_matches_independent_caster() {
+    check_point_lit("obj_materials");
+}
+
+#[test]
+fn report_default_matches_independent_caster() {
+    check_point_lit("report_default");
+}
+
+#[test]
+fn single_sphere_matches_independent_caster() {
+    check_point_lit("single_sphere");
+}
+
+#[test]
+fn spotlight_matches_independent_caster() {
+    check_point_lit("spotlight");
+}
+
+#[test]
+fn three_spheres_matches_independent_caster() {
+    check_point_lit("three_spheres");
+}
+
+/// Confidence parameter of the area-light bound: the bound fails with
+/// probability at most DELTA per pixel channel.
+const DELTA: f64 = 1e-12;
+/// Strata straddling an outline, per k of a k x k stratification.
+const STRADDLE_PER_K: f64 = 8.0;
+/// How much the integrand varies over one of k strata across, in units of
+/// its range over the whole light divided by k.
+const BETA: f64 = 2.0;
+
+/// The tolerance for phongref's area-light estimate at `samples[l]` points
+/// per area light l, against the converged value, for one channel:
+/// 1e-5 plus
+///
+///   t = z / sqrt(sum_l  (S_l M_l^2 [partial] + BETA^2 R_l^2) / N_l^2),
+///
+/// the Hoeffding bound at confidence 1 - DELTA, z = sqrt(ln(2/DELTA)/2) =
+/// 3.76. Derivation: phongref estimates light l with N_l = k^2 points, one
+/// uniform in each cell of a k x k stratification (jittered by a hash:
+/// independent). The error (1/N) sum_j (c(x_j) - mean_j c) is a sum of
+/// independent zero-mean terms, term j within an interval as wide as the
+/// range osc_j of the contribution c over cell j, so by Hoeffding
+/// |error| <= z sqrt(sum_j osc_j^2) / N. Two kinds of cell:
+///
+/// * cells an outline crosses (where the light stops reaching: a shadow's
+///   edge, the horizon N.L = 0), only when the light is partly seen: there
+///   osc_j <= M, the largest contribution of one point of the light. A
+///   convex outline (a sphere's or a plane's shadow on a flat light) crosses
+///   at most 4k + 4 cells of a k x k grid, the horizon (a line) at most 2k;
+///   S = 8k (capped at N) covers both, with room for the disk's and the
+///   sphere's curved maps.
+/// * every cell: the contribution is smooth on the scale of the light
+///   (attenuation, N.L, a highlight wider than the light), so over a cell,
+///   1/k of the light across, it varies by at most BETA = 2 times R/k, R its
+///   range over the points that reach; N cells give BETA^2 R^2.
+///
+/// M and R come from the independent quadrature. At N = 4096 (k = 64): t =
+/// 0.021 M for a light partly seen (about 1.3/k M), 0.0018 R for one fully
+/// seen (about 7.5/k^2 R). The lights are sampled independently, so their
+/// variances add. The independent quadrature's own error is checked to be
+/// under a tenth of t by [`area_quadrature_is_converged`].
+fn area_tolerance(p: &Pixel, channel: usize, samples: &[u32]) -> f64 {
+    let z = (2.0 / DELTA).ln().sqrt() / 2f64.sqrt();
+    let var: f64 = p
+        .area
+        .iter()
+        .zip(samples)
+        .map(|(a, &n)| {
+            let n = n as f64;
+            let straddle = (STRADDLE_PER_K * n.sqrt()).min(n);
+            let (m, r) = (a.max[channel], a.max[channel] - a.min[channel]);
+            let edge = if a.reach == Reach::Partial {
+                straddle * m * m
+            } else {
+                0.0
+            };
+            let smooth = if a.reach == Reach::None {
+                0.0
+            } else {
+                BETA * BETA * r * r
+            };
+            (edge + smooth) / (n * n)
+        })
+        .sum();
+    1e-5 + z * var.sqrt()
+}
+
+/// The area-light samples of `every_light.toml`'s comparison render.
+const AREA_SAMPLES: u32 = 4096;
+
+/// `every_light` (rect, disk and sphere lights besides a point, a
+/// directional and a spot): phongref at 4096 samples per area light against
+/// the independent quadrature, within [`area_tolerance`]; and the golden
+/// file (16, 9 and 16 samples, compared with phongref's own render in
+/// tests/golden.rs) against the quadrature within the same bound at its own
+/// sample counts, a far looser one.
+#[test]
+fn every_light_converges_to_independent_quadrature() {
+    let path = scene_path("every_light");
+    let scene = Scene::load(&path).unwrap();
+    let img = independent::render(&scene);
+    let options = RenderOptions {
+        light_samples: Some(AREA_SAMPLES),
+        ..RenderOptions::default()
+    };
+    let film = phongref_render(&path, &options);
+    let n = vec![AREA_SAMPLES; 3];
+    let converged = compare("every_light (4096 samples)", &film, &img, &|p, k| {
+        area_tolerance(p, k, &n)
+    });
+    let own: Vec<u32> = scene
+        .lights
+        .iter()
+        .filter(|l| l.samples > 1)
+        .map(|l| l.samples)
+        .collect();
+    assert_eq!(own, [16, 9, 16]);
+    let filed = compare(
+        "every_light (golden)",
+        &golden("every_light"),
+        &img,
+        &|p, k| area_tolerance(p, k, &own),
+    );
+    eprintln!("every_light: phongref at {AREA_SAMPLES}: {converged}; golden: {filed}");
+    // The bound is not loose by orders of magnitude.
+    assert!(converged.max_ratio > 0.05, "{converged}");
+}
+
+/// The independent quadrature is converged well below the area tolerance:
+/// twice as fine in every direction (rows, coarse samples, Gauss pieces,
+/// refinement), it moves no value by more than a tenth of the tolerance at
+/// 4096 samples (on every third pixel each way, to keep the test short).
+#[test]
+fn area_quadrature_is_converged() {
+    let scene = Scene::load(&scene_path("every_light")).unwrap();
+    let coarse = independent::Caster::new(&scene, Quadrature::DEFAULT);
+    let fine = independent::Caster::new(&scene, Quadrature::DEFAULT.finer());
+    let n = vec![AREA_SAMPLES; 3];
+    let (mut partial, mut worst) = (0, 0.0f64);
+    for j in (0..scene.camera.height).step_by(3) {
+        for i in (0..scene.camera.width).step_by(3) {
+            let (a, b) = (coarse.pixel(i, j), fine.pixel(i, j));
+            partial += a.area.iter().any(|x| x.reach == Reach::Partial) as u32;
+            for k in 0..3 {
+                let tol = 0.1 * area_tolerance(&a, k, &n);
+                assert!(
+                    approx::abs_diff_eq!(a.rgb[k], b.rgb[k], epsilon = tol),
+                    "({i}, {j}) channel {k}: {} against {} at twice the resolution",
+                    a.rgb[k],
+                    b.rgb[k]
+                );
+                worst = worst.max((a.rgb[k] - b.rgb[k]).abs() / tol);
+            }
+        }
+    }
+    eprintln!("quadrature: worst change / (tolerance / 10) = {worst}");
+    assert!(partial > 100, "the penumbrae were sampled: {partial}");
+}
