@@ -220,6 +220,39 @@ fn check_point_lit(name: &str) {
     eprintln!("{name}: phongref: {rendered}; golden: {filed}");
 }
 
+/// The comparison fails on a 2e-5 error in one interior pixel, and on a
+/// NaN or an infinity anywhere, on either side.
+#[test]
+fn comparison_catches_small_errors_and_nan() {
+    let path = scene_path("single_sphere");
+    let img = independent::render(&Scene::load(&path).unwrap());
+    let film = phongref_render(&path, &RenderOptions::default());
+    let fails = |film: &Film, img: &Image| {
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            compare("perturbed", film, img, &|_, _| 1e-5)
+        }))
+        .is_err()
+    };
+    assert!(!fails(&film, &img));
+    let (i, j) = (64, 64);
+    assert!(img.interior(i, j) && img.at(i, j).covered);
+    let at = 3 * (j * film.width + i) as usize + 1;
+    for bad in [film.rgb[at] + 2e-5, f32::NAN, f32::INFINITY] {
+        let mut wrong = film.clone();
+        wrong.rgb[at] = bad;
+        assert!(fails(&wrong, &img), "{bad} passed");
+    }
+    // A NaN outside the interior pixels fails too.
+    let edge = img.pixels.iter().position(|p| !p.interior).unwrap();
+    let mut wrong = film.clone();
+    wrong.rgb[3 * edge] = f32::NAN;
+    assert!(fails(&wrong, &img));
+    // So does a NaN on the independent side.
+    let mut nan = independent::render(&Scene::load(&path).unwrap());
+    nan.pixels[(j * img.width + i) as usize].rgb.y = f64::NAN;
+    assert!(fails(&film, &nan));
+}
+
 #[test]
 fn coefficients_matches_independent_caster() {
     check_point_lit("coefficients");

@@ -62,7 +62,13 @@ impl Quadrature {
         }
     }
 }
-/// How far, in pixels, the neighbours probed for [`Pixel::interior`] are.
+
+/// How far, in pixels, the neighbours probed for [`Pixel::interior`] are:
+/// the corners and edge midpoints of the pixel's own square. Whole pixels
+/// (the neighbouring pixel centres) would leave too few pixels to compare:
+/// 83 to 96 % of the covered ones in the reference scenes, under the
+/// required 90 % in five; half a pixel leaves 90 to 98 %, and is still some
+/// 1e6 times the distance rounding moves an edge.
 pub const NEIGHBOUR: f64 = 0.5;
 /// Relative offset of a shadow ray's origin along the geometric normal.
 const SHADOW_EPS: f64 = 1e-9;
@@ -141,6 +147,9 @@ impl Surface {
                 Some((t, (o + d * t - c) / r))
             }
             Surface::Plane { c, n, u, v, half } => {
+                if n.dot(d) == 0.0 {
+                    return None;
+                }
                 let t = (c - o).dot(n) / n.dot(d);
                 let q = o + d * t - c;
                 let on = q.dot(u).abs() <= half[0] && q.dot(v).abs() <= half[1];
@@ -199,7 +208,7 @@ enum Lamp {
 /// points where visibility changes). Each parametrisation below is uniform
 /// in area, with the density in x given by [`AreaShape::density`].
 #[derive(Clone, Copy, Debug)]
-pub enum AreaShape {
+enum AreaShape {
     /// Rows of constant t of corner + x edge_u + t edge_v.
     Rect { corner: DVec3, eu: DVec3, ev: DVec3 },
     /// Radial rows at angle theta: c + x r (cos theta u + sin theta v), area
@@ -354,10 +363,7 @@ impl<'a> Caster<'a> {
             scene.render.samples_per_pixel, 1,
             "the independent caster renders pixel centres only"
         );
-        let world = World {
-            quadrature,
-            ..world(scene)
-        };
+        let world = world(scene, quadrature);
         Caster { scene, world }
     }
     /// Pixel (i, j).
@@ -382,31 +388,40 @@ fn camera_ray(scene: &Scene, px: f64, py: f64) -> (DVec3, f64, f64) {
     (d, c.near / d.dot(f), c.far / d.dot(f))
 }
 
-fn world(scene: &Scene) -> World {
+fn world(scene: &Scene, quadrature: Quadrature) -> World {
     let r = &scene.render;
+    let raw = raw_tables(&scene.file, "light");
     World {
         prims: prims(scene),
-        lamps: scene.lights.iter().map(lamp).collect(),
+        lamps: scene.lights.iter().zip(&raw).map(lamp).collect(),
         model: r.model,
         shadows: r.shadows,
         two_sided: r.two_sided,
         ambient: v(r.ambient),
         background: v(r.background),
-        quadrature: Quadrature::DEFAULT,
+        quadrature,
     }
 }
 
-fn lamp(l: &Light<f64>) -> (Lamp, DVec3) {
+/// A light in the caster's terms. What the loader derives rather than
+/// copies (unit directions, a spot's cos(cutoff), a disk's frame) is
+/// derived here from the file's own numbers.
+fn lamp((l, raw): (&Light<f64>, &toml::Table)) -> (Lamp, DVec3) {
     let att = l.attenuation.k;
     let area = |shape| Lamp::Area { shape, att };
+    let direction = || DVec3::from(numbers(raw, "direction", [0.0; 3])).normalize();
     let lamp = match l.emitter {
         Emitter::Point { position } => Lamp::Point {
             p: v(position),
             att,
-            cone: l.cone.map(|c| (v(c.axis), c.cos_cutoff, c.exponent)),
+            cone: l.cone.map(|c| {
+                let cutoff = number(raw, "cutoff").unwrap_or(180.0);
+                let cos = (cutoff != 180.0).then(|| cutoff.to_radians().cos());
+                (direction(), cos, c.exponent)
+            }),
         },
-        Emitter::Directional { to_light } => Lamp::Directional {
-            to_light: v(to_light),
+        Emitter::Directional { .. } => Lamp::Directional {
+            to_light: -direction(),
         },
         Emitter::Rect {
             corner,
@@ -417,17 +432,15 @@ fn lamp(l: &Light<f64>) -> (Lamp, DVec3) {
             eu: v(edge_u),
             ev: v(edge_v),
         }),
-        Emitter::Disk {
-            center,
-            u,
-            v: w,
-            radius,
-        } => area(AreaShape::Disk {
-            c: v(center),
-            u: v(u),
-            v: v(w),
-            r: radius,
-        }),
+        Emitter::Disk { center, radius, .. } => {
+            let (u, w) = disk_frame(DVec3::from(numbers(raw, "normal", [0.0; 3])));
+            area(AreaShape::Disk {
+                c: v(center),
+                u,
+                v: w,
+                r: radius,
+            })
+        }
         Emitter::Sphere { center, radius } => area(AreaShape::Ball {
             c: v(center),
             r: radius,
@@ -436,11 +449,19 @@ fn lamp(l: &Light<f64>) -> (Lamp, DVec3) {
     (lamp, v(l.color))
 }
 
+/// Two unit vectors spanning the plane normal to `n`.
+fn disk_frame(n: DVec3) -> (DVec3, DVec3) {
+    let n = n.normalize();
+    let a = if n.x.abs() < 0.5 { DVec3::X } else { DVec3::Y };
+    let u = n.cross(a).normalize();
+    (u, n.cross(u))
+}
+
 /// Every object as surfaces. Analytic shapes must have no transform (the
 /// contract leaves a transformed plane's u/v frame open); meshes are read
 /// here from the OBJ/MTL files the scene file names.
 fn prims(scene: &Scene) -> Vec<Prim> {
-    let raw = raw_objects(&scene.file);
+    let raw = raw_tables(&scene.file, "object");
     let mut out = Vec::new();
     for (k, o) in scene.objects.iter().enumerate() {
         let given = o.material.map(|m| mat(&scene.materials[m as usize]));
@@ -495,22 +516,31 @@ fn plane(c: DVec3, normal: DVec3, size: [f64; 2]) -> Surface {
     }
 }
 
-/// The `[[object]]` tables of the scene file, read here with toml.
-fn raw_objects(file: &Path) -> Vec<toml::Table> {
+/// The `[[key]]` tables of the scene file (in file order, as the parsed
+/// scene's lists), read here with toml.
+fn raw_tables(file: &Path, key: &str) -> Vec<toml::Table> {
     let text = std::fs::read_to_string(file).unwrap();
     let table: toml::Table = text.parse().unwrap();
-    let objects = table.get("object").and_then(|o| o.as_array());
-    objects
+    let tables = table.get(key).and_then(|o| o.as_array());
+    tables
         .map(|a| a.iter().map(|o| o.as_table().unwrap().clone()).collect())
         .unwrap_or_default()
 }
 
+fn as_number(x: &toml::Value) -> Option<f64> {
+    x.as_float().or(x.as_integer().map(|i| i as f64))
+}
+
+fn number(raw: &toml::Table, key: &str) -> Option<f64> {
+    raw.get(key).map(|x| as_number(x).unwrap())
+}
+
+/// Three numbers, or one number for all three (a uniform scale).
 fn numbers(raw: &toml::Table, key: &str, default: [f64; 3]) -> [f64; 3] {
-    let num = |x: &toml::Value| x.as_float().or(x.as_integer().map(|i| i as f64));
     match raw.get(key) {
         None => default,
-        Some(toml::Value::Array(a)) => [0, 1, 2].map(|k| num(&a[k]).unwrap()),
-        Some(x) => [num(x).unwrap(); 3],
+        Some(toml::Value::Array(a)) => [0, 1, 2].map(|k| as_number(&a[k]).unwrap()),
+        Some(x) => [as_number(x).unwrap(); 3],
     }
 }
 
