@@ -3,14 +3,17 @@
 //! `tests/common/independent.rs` (written from SCENE_FORMAT.md, sharing
 //! nothing with the renderer but the parsed scene's numbers).
 //!
-//! Pixels are compared where the pixel and its 8 neighbours hit the same
-//! smooth piece (object, mesh polygon, side) with the same shadow state
-//! (which lights reach it): there both sides evaluate the same smooth
-//! function, so they must agree to rounding, per channel within 1e-5
-//! absolute or 1e-5 relative above 1 (`approx::relative_eq!` with
-//! `epsilon = 1e-5, max_relative = 1e-5`; NaN on either side fails). Such
-//! pixels must be at least 90 % of the covered ones, with the same coverage.
-//! Area lights get a tolerance derived from the sample count: see
+//! Pixels are compared where the pixel centre and its 8 neighbours half a
+//! pixel away (the corners and edge midpoints of the pixel's square; see
+//! `independent::NEIGHBOUR` for why not whole pixels) hit the same smooth
+//! piece (object, mesh polygon, side) with the same shadow state (which
+//! point-like lights reach it: unshadowed, inside the cone, N.L > 0): there
+//! both sides evaluate the same smooth function, so they must agree to
+//! rounding, per channel within 1e-5 absolute or 1e-5 relative above 1
+//! (`approx::relative_eq!` with `epsilon = 1e-5, max_relative = 1e-5`). Every
+//! pixel must be finite, and a NaN on either side fails. The compared pixels
+//! must be at least 90 % of the covered ones, with the same coverage. Area
+//! lights get a tolerance derived from the sample count: see
 //! [`area_tolerance`].
 
 mod common;
@@ -308,7 +311,7 @@ const BETA: f64 = 2.0;
 /// per area light l, against the converged value, for one channel:
 /// 1e-5 plus
 ///
-///   t = z / sqrt(sum_l  (S_l M_l^2 [partial] + BETA^2 R_l^2) / N_l^2),
+///   t = z sqrt(sum_l (S_l M_l^2 [l partly seen] + BETA^2 R_l^2) / N_l^2),
 ///
 /// the Hoeffding bound at confidence 1 - DELTA, z = sqrt(ln(2/DELTA)/2) =
 /// 3.76. Derivation: phongref estimates light l with N_l = k^2 points, one
@@ -328,13 +331,18 @@ const BETA: f64 = 2.0;
 /// * every cell: the contribution is smooth on the scale of the light
 ///   (attenuation, N.L, a highlight wider than the light), so over a cell,
 ///   1/k of the light across, it varies by at most BETA = 2 times R/k, R its
-///   range over the points that reach; N cells give BETA^2 R^2.
+///   range over the points that reach; N cells give BETA^2 R^2 (in sum: the
+///   sphere light's longer cells at its poles are few).
 ///
 /// M and R come from the independent quadrature. At N = 4096 (k = 64): t =
 /// 0.021 M for a light partly seen (about 1.3/k M), 0.0018 R for one fully
 /// seen (about 7.5/k^2 R). The lights are sampled independently, so their
 /// variances add. The independent quadrature's own error is checked to be
-/// under a tenth of t by [`area_quadrature_is_converged`].
+/// under a tenth of t by [`area_quadrature_is_converged`] (measured: 0.034
+/// of t). Measured on `every_light` at 4096 samples: the largest error is
+/// 4.3e-5, 0.19 of the bound, on the 9494 interior pixels where each area
+/// light is fully seen or unseen, and 1.5e-3, 0.17 of the bound, on the 2921
+/// in a penumbra: a margin of 5, not orders of magnitude.
 fn area_tolerance(p: &Pixel, channel: usize, samples: &[u32]) -> f64 {
     let z = (2.0 / DELTA).ln().sqrt() / 2f64.sqrt();
     let var: f64 = p
@@ -400,6 +408,37 @@ fn every_light_converges_to_independent_quadrature() {
     eprintln!("every_light: phongref at {AREA_SAMPLES}: {converged}; golden: {filed}");
     // The bound is not loose by orders of magnitude.
     assert!(converged.max_ratio > 0.05, "{converged}");
+    penumbra_split(&film, &img, &n);
+}
+
+/// Prints the largest error and error / tolerance on interior pixels with
+/// every area light fully seen or unseen, and in penumbrae, and requires
+/// the penumbrae to have been compared.
+fn penumbra_split(film: &Film, img: &Image, samples: &[u32]) {
+    let mut worst = [(0usize, 0.0f64, 0.0f64); 2];
+    for j in 0..img.height {
+        for i in 0..img.width {
+            let p = img.at(i, j);
+            if !(p.interior && p.covered) {
+                continue;
+            }
+            let partial = p.area.iter().any(|a| a.reach == Reach::Partial);
+            let w = &mut worst[partial as usize];
+            w.0 += 1;
+            for k in 0..3 {
+                let e = (film.pixel(i, j)[k] as f64 - p.rgb[k]).abs();
+                w.1 = w.1.max(e);
+                w.2 = w.2.max(e / area_tolerance(p, k, samples));
+            }
+        }
+    }
+    for (w, what) in worst.iter().zip(["fully seen", "penumbra"]) {
+        eprintln!(
+            "every_light, {what}: {} pixels, max error {:.2e} ({:.3} of the tolerance)",
+            w.0, w.1, w.2
+        );
+    }
+    assert!(worst[1].0 > 1000, "penumbrae compared: {}", worst[1].0);
 }
 
 /// The independent quadrature is converged well below the area tolerance:
