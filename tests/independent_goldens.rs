@@ -12,7 +12,9 @@
 //! rounding, per channel within 1e-5 absolute or 1e-5 relative above 1
 //! (`approx::relative_eq!` with `epsilon = 1e-5, max_relative = 1e-5`). Every
 //! pixel must be finite, and a NaN on either side fails. The compared pixels
-//! must be at least 90 % of the covered ones, with the same coverage. Area
+//! must be at least 90 % of the covered ones, with the same coverage; off
+//! them, where rounding may flip what a pixel centre sees, at most 1 % of
+//! the covered pixels may disagree (none do on any reference scene). Area
 //! lights get a tolerance derived from the sample count: see
 //! [`area_tolerance`].
 
@@ -146,14 +148,18 @@ struct Stats {
     max_error: f64,
     /// The largest |difference| / tolerance on interior pixels.
     max_ratio: f64,
+    /// Pixels off the interior that disagree.
+    edge_misses: usize,
 }
 
-/// Compares `film` with the independent image on interior pixels, each
+/// Compares `film` with the independent image: every pixel of `film` must
+/// be finite; on interior pixels the coverage must be the same and each
 /// channel within `relative_eq!(epsilon = tol(pixel, channel), max_relative
-/// = 1e-5)`; every pixel of `film` must be finite.
+/// = 1e-5)`. Off the interior (at edges, where rounding may flip what a
+/// pixel centre sees) at most 1 % of the covered pixels may disagree.
 fn compare(what: &str, film: &Film, img: &Image, tol: &dyn Fn(&Pixel, usize) -> f64) -> Stats {
     assert_eq!((film.width, film.height), (img.width, img.height), "{what}");
-    let (mut covered, mut interior) = (0usize, 0usize);
+    let (mut covered, mut interior, mut edge_misses) = (0usize, 0usize, 0usize);
     let (mut max_error, mut max_ratio) = (0.0f64, 0.0f64);
     for j in 0..img.height {
         for i in 0..img.width {
@@ -163,20 +169,15 @@ fn compare(what: &str, film: &Film, img: &Image, tol: &dyn Fn(&Pixel, usize) -> 
                 "{what}: pixel ({i}, {j}) is {got:?}"
             );
             covered += p.covered as usize;
-            if !img.interior(i, j) {
-                continue;
-            }
-            interior += p.covered as usize;
-            let alpha = if p.covered { 1.0 } else { 0.0 };
-            assert_eq!(film.coverage(i, j), alpha, "{what}: coverage at ({i}, {j})");
-            for (k, &g) in got.iter().enumerate() {
-                let (a, b, eps) = (g as f64, p.rgb[k], tol(p, k));
-                assert!(
-                    approx::relative_eq!(a, b, epsilon = eps, max_relative = 1e-5),
-                    "{what}: pixel ({i}, {j}) channel {k}: {a} against independent {b} (tolerance {eps})"
-                );
-                max_error = max_error.max((a - b).abs());
-                max_ratio = max_ratio.max((a - b).abs() / eps);
+            match (agreement(film, p, i, j, tol), p.interior) {
+                (Ok((e, r)), true) => {
+                    interior += p.covered as usize;
+                    max_error = max_error.max(e);
+                    max_ratio = max_ratio.max(r);
+                }
+                (Err(why), true) => panic!("{what}: pixel ({i}, {j}): {why}"),
+                (Ok(_), false) => {}
+                (Err(_), false) => edge_misses += 1,
             }
         }
     }
@@ -186,21 +187,55 @@ fn compare(what: &str, film: &Film, img: &Image, tol: &dyn Fn(&Pixel, usize) -> 
         interior_fraction >= 0.9,
         "{what}: only {interior} of {covered} covered pixels are interior"
     );
+    assert!(
+        edge_misses * 100 <= covered,
+        "{what}: {edge_misses} pixels off the interior disagree, over 1 % of the {covered} covered"
+    );
     Stats {
         interior_fraction,
         max_error,
         max_ratio,
+        edge_misses,
     }
+}
+
+/// The pixel's largest |difference| and |difference| / tolerance over its
+/// channels, or what disagrees (a NaN on either side does).
+fn agreement(
+    film: &Film,
+    p: &Pixel,
+    i: u32,
+    j: u32,
+    tol: &dyn Fn(&Pixel, usize) -> f64,
+) -> Result<(f64, f64), String> {
+    let alpha = if p.covered { 1.0 } else { 0.0 };
+    if film.coverage(i, j) != alpha {
+        return Err(format!("coverage {} against {alpha}", film.coverage(i, j)));
+    }
+    let (mut error, mut ratio) = (0.0f64, 0.0f64);
+    for (k, &g) in film.pixel(i, j).iter().enumerate() {
+        let (a, b, eps) = (g as f64, p.rgb[k], tol(p, k));
+        if !approx::relative_eq!(a, b, epsilon = eps, max_relative = 1e-5) {
+            return Err(format!(
+                "channel {k}: {a} against independent {b} (tolerance {eps})"
+            ));
+        }
+        error = error.max((a - b).abs());
+        ratio = ratio.max((a - b).abs() / eps);
+    }
+    Ok((error, ratio))
 }
 
 impl std::fmt::Display for Stats {
     fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
         write!(
             f,
-            "interior {:.1} % of covered, max error {:.2e} ({:.3} of the tolerance)",
+            "interior {:.1} % of covered, max error {:.2e} ({:.3} of the tolerance), \
+             {} pixels off the interior disagree",
             100.0 * self.interior_fraction,
             self.max_error,
-            self.max_ratio
+            self.max_ratio,
+            self.edge_misses
         )
     }
 }

@@ -266,7 +266,7 @@ struct World {
 }
 
 /// How much of an area light reaches a point.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Reach {
     /// No point of the light (occluded, or N.L <= 0 everywhere).
     None,
@@ -562,7 +562,8 @@ fn transform(raw: &toml::Table) -> impl Fn(DVec3) -> DVec3 {
 }
 
 /// A flat-shaded OBJ mesh, fan-triangulated, with its MTL materials (`given`
-/// overrides them); one id per OBJ polygon, from `first`.
+/// overrides them); one id per OBJ polygon, from `first` (unique: the next
+/// object's id is `first` plus the triangle count).
 fn mesh(scene_file: &Path, raw: &toml::Table, given: Option<Mat>, first: u32) -> Vec<Prim> {
     let dir = scene_file.parent().unwrap();
     let path = dir.join(raw["mesh"].as_str().unwrap());
