@@ -7,15 +7,22 @@ mod common;
 fn two_tone_obj_matches_its_generator() {
     let (obj, mtl) = common::two_tone_obj();
     let dir = common::reference_dir().join("meshes");
-    for (name, text) in [("two_tone.obj", obj), ("two_tone.mtl", mtl)] {
+    let bless = std::env::var_os("PHONGREF_BLESS").is_some();
+    for (name, text) in [("two_tone.obj", &obj), ("two_tone.mtl", &mtl)] {
         let path = dir.join(name);
-        if std::env::var_os("PHONGREF_BLESS").is_some() {
-            std::fs::write(&path, &text).unwrap();
+        if bless {
+            std::fs::write(&path, text).unwrap();
         }
         let on_disk = std::fs::read_to_string(&path).unwrap();
         assert_eq!(
-            on_disk, text,
+            &on_disk, text,
             "{name} differs from tests/common/mod.rs; run with PHONGREF_BLESS=1"
         );
     }
+    // Blessing is never a pass: the files were just written from the code
+    // they are checked against.
+    assert!(
+        !bless,
+        "rewrote reference/meshes/two_tone.obj and .mtl: run the tests again without PHONGREF_BLESS"
+    );
 }

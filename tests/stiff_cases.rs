@@ -748,7 +748,7 @@ fn f32_against_f64_on_the_reference_scenes() {
             .zip(&b.rgb)
             .map(|(x, y)| (*x as f64 - *y as f64).abs())
             .collect();
-        let max = diffs.iter().cloned().fold(0.0, f64::max);
+        let max = f64::from(common::max_abs_diff(&a.rgb, &b.rgb));
         let rms = (diffs.iter().map(|d| d * d).sum::<f64>() / diffs.len() as f64).sqrt();
         // f32 evaluation of the same equation: the rounding of a cosine
         // (~1e-7) times the exponent (up to 200 here).

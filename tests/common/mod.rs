@@ -118,14 +118,14 @@ pub fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
         })
 }
 
-/// Asserts `a` equals `b` per channel within relative `rel` (absolute near 0).
+/// Asserts `a` equals `b` per channel within relative `rel`, or `rel *
+/// 1e-3` absolute near 0 (a NaN on either side fails).
 pub fn assert_rgb(a: [f32; 3], b: [f64; 3], rel: f64, what: &str) {
     for k in 0..3 {
         let (x, y) = (a[k] as f64, b[k]);
-        let tol = rel * y.abs().max(1e-3);
         assert!(
-            (x - y).abs() <= tol,
-            "{what}: channel {k}: got {x}, expected {y} (tol {tol})"
+            approx::relative_eq!(x, y, epsilon = rel * 1e-3, max_relative = rel),
+            "{what}: channel {k}: got {x}, expected {y} (relative {rel})"
         );
     }
 }
