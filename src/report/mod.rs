@@ -24,6 +24,7 @@ mod glyphs;
 mod html;
 pub use html::summary_text;
 mod plot;
+mod stages;
 pub mod sweep;
 
 use std::path::{Path, PathBuf};
@@ -36,10 +37,10 @@ use crate::film::{Film, Repairs};
 use crate::geometry::Geometry;
 use crate::oracle::{self, Mask, Metrics};
 use crate::pipeline::{exr_attributes, Prepared};
-use crate::raster::{Mode, Rasterizer};
-use crate::raycast::{Precision, RenderOptions};
+use crate::raycast::RenderOptions;
 use crate::scene::Scene;
 
+use stages::Stages;
 use sweep::{Meter, Timing};
 
 /// The built-in default scene (`reference/report_default.toml`).
@@ -462,220 +463,30 @@ pub fn run(
             "tessellation levels need at least 2 stacks".into(),
         ));
     }
-    let mut files = Files {
-        dir: dir.to_path_buf(),
-        written: Vec::new(),
-        scene: scene.clone(),
+    let mut stage = Stages {
+        scene,
+        config,
+        area: reference_light_samples(scene, config),
+        meter: Meter {
+            progress,
+            max_runs: config.max_runs,
+        },
+        files: Files {
+            dir: dir.to_path_buf(),
+            written: Vec::new(),
+            scene: scene.clone(),
+        },
+        repairs: Repairs::default(),
     };
-    let meter = Meter {
-        progress,
-        max_runs: config.max_runs,
-    };
-    let area = reference_light_samples(scene, config);
-    // A copy of the scene file (`scene.toml` or `scene.json`), as a record.
-    let scene_text = std::fs::read_to_string(&scene.file)
-        .ok()
-        .or_else(|| (name == DEFAULT_NAME).then(|| DEFAULT_SCENE.to_string()));
-    let scene_copy = match scene_text {
-        Some(text) => {
-            let json = scene
-                .file
-                .extension()
-                .is_some_and(|e| e.eq_ignore_ascii_case("json"));
-            let rel = if json { "scene.json" } else { "scene.toml" };
-            files.text(rel, &text)?;
-            Some(rel.to_string())
-        }
-        None => None,
-    };
-
-    // The analytic references.
-    let analytic = Prepared::from_scene(scene.clone(), false, 0.0);
-    let base = RenderOptions {
-        samples_per_pixel: Some(1),
-        light_samples: area,
-        ..RenderOptions::default()
-    };
-    let no_shadows = RenderOptions {
-        no_shadows: true,
-        ..base.clone()
-    };
-    let cost = sweep::raycast_cost(scene, 1, area);
-    let mut repairs = Repairs::default();
-    let mut tally = |(film, r): (Film, Repairs)| {
-        repairs.merge(&r);
-        film
-    };
-    let (reference, t_ref) = meter.time(cost, |p| raycast(&analytic, &no_shadows, p));
-    let reference = tally(reference);
-    let (shadowed, t_shadowed) = meter.time(cost, |p| raycast(&analytic, &base, p));
-    let shadowed = tally(shadowed);
-    let f32_options = RenderOptions {
-        precision: Precision::F32,
-        ..base.clone()
-    };
-    let (single, t_single) = meter.time(cost, |p| raycast(&analytic, &f32_options, p));
-    let single = tally(single);
-    files.png("images/analytic.png", &reference)?;
-    files.exr(
-        "images/analytic.exr",
-        &reference,
-        &no_shadows.describe(scene),
-    )?;
-    files.png("images/analytic_shadows.png", &shadowed)?;
-    files.exr(
-        "images/analytic_shadows.exr",
-        &shadowed,
-        &base.describe(scene),
-    )?;
-    files.png("images/analytic_f32.png", &single)?;
-    files.heatmap("heatmaps/shadows_left_out.png", &shadowed, &reference, None)?;
-    files.heatmap("heatmaps/f32_vs_f64.png", &shadowed, &single, None)?;
-    let reference_rows = ReferenceRows {
-        light_samples: area,
-        no_shadows: t_ref,
-        shadows: t_shadowed,
-        shadows_left_out: errors(&shadowed, &reference)?,
-        f32_time: t_single,
-        f32_vs_f64: errors(&shadowed, &single)?,
-    };
-    drop((shadowed, single, analytic));
-
-    // The shading modes and the mesh ray casts, level by level.
-    let mut levels = Vec::new();
-    let mut modes = Vec::new();
-    for (li, &stacks) in config.levels.iter().enumerate() {
-        let grid = config.plane_grid(stacks);
-        let level_scene = sweep::tessellated(scene, stacks, grid);
-        let geometry = Geometry::build(&level_scene, true);
-        let spheres = scene
-            .objects
-            .iter()
-            .filter(|o| matches!(o.shape, crate::scene::Shape::Sphere { .. }))
-            .count() as u64;
-        let level = Level {
-            stacks,
-            plane_grid: grid,
-            sphere_triangles: spheres * sweep::uv_triangles(stacks),
-            triangles: geometry.triangles.len() as u64,
-        };
-        let tag = format!("uv{stacks:03}");
-        let mesh = Prepared::from_scene(level_scene.clone(), true, 0.0);
-        let cost = sweep::raycast_cost(&level_scene, 1, area);
-        let (mesh_film, t_mesh) = meter.time(cost, |p| raycast(&mesh, &no_shadows, p));
-        let mesh_film = tally(mesh_film);
-        drop(mesh);
-        let rasterizer = Rasterizer::new(&level_scene, &geometry);
-        let mut rows = Vec::new();
-        for mode in Mode::ALL {
-            let cost = sweep::raster_cost(&level_scene);
-            let (film, time) = meter.time(cost, |p| {
-                let (film, stats) = rasterizer.draw(mode);
-                p(cost);
-                (film, stats.repairs)
-            });
-            let film = tally(film);
-            let r = mode.name();
-            rows.push(ModeRow {
-                renderer: r.to_string(),
-                level: li,
-                stacks,
-                sphere_triangles: level.sphere_triangles,
-                triangles: level.triangles,
-                time,
-                vs_analytic: errors(&reference, &film)?,
-                vs_mesh: Some(errors(&mesh_film, &film)?),
-                image: files.png(&format!("images/{tag}_{r}.png"), &film)?,
-                heatmap_analytic: files.heatmap(
-                    &format!("heatmaps/{tag}_{r}_vs_analytic.png"),
-                    &reference,
-                    &film,
-                    Some(MODE_HEATMAP_MAX),
-                )?,
-                heatmap_mesh: Some(files.heatmap(
-                    &format!("heatmaps/{tag}_{r}_vs_mesh.png"),
-                    &mesh_film,
-                    &film,
-                    Some(MODE_HEATMAP_MAX),
-                )?),
-            });
-        }
-        rows.push(ModeRow {
-            renderer: "raycast_mesh".into(),
-            level: li,
-            stacks,
-            sphere_triangles: level.sphere_triangles,
-            triangles: level.triangles,
-            time: t_mesh,
-            vs_analytic: errors(&reference, &mesh_film)?,
-            vs_mesh: None,
-            image: files.png(&format!("images/{tag}_raycast_mesh.png"), &mesh_film)?,
-            heatmap_analytic: files.heatmap(
-                &format!("heatmaps/{tag}_raycast_mesh_vs_analytic.png"),
-                &reference,
-                &mesh_film,
-                Some(MODE_HEATMAP_MAX),
-            )?,
-            heatmap_mesh: None,
-        });
-        modes.extend(rows);
-        levels.push(level);
-    }
+    let scene_copy = stage.copy_scene(name)?;
+    let (reference, reference_rows) = stage.references()?;
+    let (levels, modes) = stage.levels(&reference)?;
     drop(reference);
-
-    // Convergence.
-    let small = sweep::resized(scene, config.convergence_pixels);
-    let spp = series(
-        &meter,
-        &mut files,
-        &mut tally,
-        SeriesSpec {
-            name: "spp",
-            description: "samples per pixel (stratified k x k, box filter), shadows on".into(),
-            scene: &small,
-            reference: config.spp_reference,
-            samples: &config.spp_series,
-            options: &|n| RenderOptions {
-                samples_per_pixel: Some(n),
-                light_samples: area,
-                ..RenderOptions::default()
-            },
-        },
-    )?;
-    let (lit, what) = sweep::with_area_light(&small);
-    let light_samples = series(
-        &meter,
-        &mut files,
-        &mut tally,
-        SeriesSpec {
-            name: "light_samples",
-            description: format!("samples per area light, 1 sample per pixel, shadows on ({what})"),
-            scene: &lit,
-            reference: config.light_reference,
-            samples: &config.light_series,
-            options: &|n| RenderOptions {
-                samples_per_pixel: Some(1),
-                light_samples: Some(n),
-                ..RenderOptions::default()
-            },
-        },
-    )?;
-
-    let threads = rayon::current_num_threads();
+    let (spp, light_samples) = stage.convergence()?;
     let mut report = Report {
         version: env!("CARGO_PKG_VERSION").to_string(),
-        scene: SceneInfo {
-            name: name.to_string(),
-            file: scene.file.display().to_string(),
-            copy: scene_copy,
-            sha256: scene.sha256.clone(),
-            width: scene.camera.width,
-            height: scene.camera.height,
-            model: format!("{:?}", scene.render.model).to_lowercase(),
-            lights: scene.lights.len(),
-            objects: scene.objects.len(),
-        },
-        threads,
+        scene: SceneInfo::of(scene, name, scene_copy),
+        threads: rayon::current_num_threads(),
         build: if cfg!(debug_assertions) {
             "debug"
         } else {
@@ -683,97 +494,63 @@ pub fn run(
         }
         .to_string(),
         config: config.clone(),
-        timing: format!(
-            "wall time of the render alone (BVH build and rasterizer set-up excluded), \
-             median of {} timed runs after one warm-up run when the warm-up took under \
-             10 ms, {} under 0.1 s, else {}; on {threads} threads",
-            3 * config.max_runs,
-            config.max_runs,
-            config.max_runs.min(3)
-        ),
+        timing: timing_text(config),
         levels,
         modes,
         reference: reference_rows,
         spp,
         light_samples,
-        repairs,
+        repairs: stage.repairs,
         files: Vec::new(),
         total_s: 0.0,
     };
-    plot::write_all(&report, &mut files)?;
-    // The text outputs list every file, themselves included.
+    write_outputs(&mut report, &mut stage.files, start)?;
+    Ok(report)
+}
+
+/// How times are taken, in words, for the report.
+fn timing_text(config: &Config) -> String {
+    format!(
+        "wall time of the render alone (BVH build and rasterizer set-up excluded), \
+         median of {} timed runs after one warm-up run when the warm-up took under \
+         10 ms, {} under 0.1 s, else {}; on {} threads",
+        3 * config.max_runs,
+        config.max_runs,
+        config.max_runs.min(3),
+        rayon::current_num_threads()
+    )
+}
+
+/// The plots, then the text outputs, each listing every file written
+/// (themselves included).
+fn write_outputs(report: &mut Report, files: &mut Files, start: Instant) -> Result<()> {
+    plot::write_all(report, files)?;
     for rel in ["report.md", "report.csv", "report.json", "index.html"] {
         files.written.push(rel.to_string());
     }
     report.files = files.written.clone();
     report.total_s = start.elapsed().as_secs_f64();
     files.written.clear();
-    files.text("report.md", &html::markdown(&report))?;
-    files.text("report.csv", &html::csv(&report))?;
-    let json = serde_json::to_string_pretty(&report)
+    files.text("report.md", &html::markdown(report))?;
+    files.text("report.csv", &html::csv(report))?;
+    let json = serde_json::to_string_pretty(report)
         .map_err(|e| Error::Internal(format!("cannot encode the report: {e}")))?;
     files.text("report.json", &(json + "\n"))?;
-    files.text("index.html", &html::page(&report))?;
-    Ok(report)
+    files.text("index.html", &html::page(report))
 }
 
-/// What a convergence series renders.
-struct SeriesSpec<'a> {
-    name: &'a str,
-    description: String,
-    scene: &'a Scene,
-    reference: u32,
-    samples: &'a [u32],
-    options: &'a dyn Fn(u32) -> RenderOptions,
-}
-
-fn series(
-    meter: &Meter,
-    files: &mut Files,
-    tally: &mut impl FnMut((Film, Repairs)) -> Film,
-    spec: SeriesSpec,
-) -> Result<Series> {
-    let prepared = Prepared::from_scene(spec.scene.clone(), false, 0.0);
-    let light_samples = |o: &RenderOptions| o.light_samples;
-    let cost = |n: u32| {
-        let o = (spec.options)(n);
-        sweep::raycast_cost(
-            spec.scene,
-            o.samples_per_pixel.unwrap_or(1),
-            light_samples(&o),
-        )
-    };
-    let ref_options = (spec.options)(spec.reference);
-    let (reference, reference_time) = meter.once(|p| raycast(&prepared, &ref_options, p));
-    let reference = tally(reference);
-    let name = spec.name;
-    files.png(&format!("convergence/{name}_reference.png"), &reference)?;
-    let mut points = Vec::new();
-    for &n in spec.samples {
-        let options = (spec.options)(n);
-        let (film, time) = meter.time(cost(n), |p| raycast(&prepared, &options, p));
-        let film = tally(film);
-        points.push(SeriesPoint {
-            samples: n,
-            time,
-            errors: errors(&reference, &film)?,
-            image: files.png(&format!("convergence/{name}_{n:04}.png"), &film)?,
-        });
+impl SceneInfo {
+    fn of(scene: &Scene, name: &str, copy: Option<String>) -> SceneInfo {
+        SceneInfo {
+            name: name.to_string(),
+            file: scene.file.display().to_string(),
+            copy,
+            sha256: scene.sha256.clone(),
+            width: scene.camera.width,
+            height: scene.camera.height,
+            model: format!("{:?}", scene.render.model).to_lowercase(),
+            lights: scene.lights.len(),
+            objects: scene.objects.len(),
+        }
     }
-    let slope = sweep::log_log_slope(
-        &points
-            .iter()
-            .map(|p| (f64::from(p.samples), p.errors.rmse))
-            .collect::<Vec<_>>(),
-    );
-    Ok(Series {
-        name: name.to_string(),
-        description: spec.description,
-        width: spec.scene.camera.width,
-        height: spec.scene.camera.height,
-        reference_samples: spec.reference,
-        reference_time,
-        points,
-        slope,
-    })
 }
