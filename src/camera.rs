@@ -28,7 +28,7 @@ pub struct Camera {
 
 /// The camera's orthonormal frame.
 #[derive(Clone, Copy, Debug)]
-pub struct Frame {
+pub(crate) struct Frame {
     /// Unit forward, toward `look_at`.
     pub forward: DVec3,
     /// Unit right.
@@ -42,7 +42,7 @@ pub struct Frame {
 /// A primary ray: origin, unit direction and the parameter range that
 /// covers view depths [near, far].
 #[derive(Clone, Copy, Debug)]
-pub struct PrimaryRay {
+pub(crate) struct PrimaryRay {
     /// The eye.
     pub origin: DVec3,
     /// Unit direction.
@@ -55,7 +55,7 @@ pub struct PrimaryRay {
 
 impl Camera {
     /// The frame: f = normalize(look_at - eye), r = normalize(f x up), u = r x f.
-    pub fn frame(&self) -> Frame {
+    pub(crate) fn frame(&self) -> Frame {
         let forward = (self.look_at - self.eye).normalize();
         let right = forward.cross(self.up).normalize();
         Frame {
@@ -74,7 +74,7 @@ impl Camera {
     /// The ray through the image-plane point (`px`, `py`) in pixel units,
     /// x to the right from the left edge, y down from the top edge; the
     /// centre of pixel (i, j) is (i + 0.5, j + 0.5).
-    pub fn ray(&self, frame: &Frame, px: f64, py: f64) -> PrimaryRay {
+    pub(crate) fn ray(&self, frame: &Frame, px: f64, py: f64) -> PrimaryRay {
         let x = 2.0 * px / self.width as f64 - 1.0;
         let y = 1.0 - 2.0 * py / self.height as f64;
         let t = frame.tan_half_fov;

@@ -65,7 +65,7 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 impl Error {
     /// An input error in `file` (line and key unknown).
-    pub fn in_file(file: &Path, message: impl Into<String>) -> Self {
+    pub(crate) fn in_file(file: &Path, message: impl Into<String>) -> Self {
         Error::Input {
             at: Location {
                 file: Some(file.to_path_buf()),
@@ -75,7 +75,7 @@ impl Error {
         }
     }
     /// An input error at a line of `file`.
-    pub fn at_line(file: &Path, line: usize, message: impl Into<String>) -> Self {
+    pub(crate) fn at_line(file: &Path, line: usize, message: impl Into<String>) -> Self {
         Error::Input {
             at: Location {
                 file: Some(file.to_path_buf()),

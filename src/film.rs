@@ -180,7 +180,7 @@ impl Film {
 /// What an image could not hold as computed: the lighting equation's NaNs
 /// (written as 0) and magnitudes beyond f32's range, infinities included
 /// (written as `±f32::MAX`). Every value a renderer puts into a [`Film`]
-/// passes through [`Repairs::store`], so these counts are the honest record
+/// passes through its store, so these counts are the honest record
 /// of what the written image hides; a correct render has `nan_values == 0`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 pub struct Repairs {
@@ -197,7 +197,7 @@ impl Repairs {
     /// The image value for `v`, computed at pixel `(x, y)`: NaN becomes 0
     /// and anything beyond f32's range `±f32::MAX`, each counted.
     #[inline]
-    pub fn store(&mut self, v: f64, (x, y): (u32, u32)) -> f32 {
+    pub(crate) fn store(&mut self, v: f64, (x, y): (u32, u32)) -> f32 {
         // Under the fuzzer a NaN is a finding to stop at, not to count.
         #[cfg(fuzzing)]
         assert!(!v.is_nan(), "a NaN pixel value at ({x}, {y})");
@@ -215,13 +215,13 @@ impl Repairs {
 
     /// [`Repairs::store`] for the three channels of a colour.
     #[inline]
-    pub fn store_rgb(&mut self, c: [f64; 3], at: (u32, u32)) -> [f32; 3] {
+    pub(crate) fn store_rgb(&mut self, c: [f64; 3], at: (u32, u32)) -> [f32; 3] {
         c.map(|v| self.store(v, at))
     }
 
     /// Adds `other`'s counts; the first NaN is the earlier of the two, so
     /// the result does not depend on the order parts are merged.
-    pub fn merge(&mut self, other: &Repairs) {
+    pub(crate) fn merge(&mut self, other: &Repairs) {
         self.nan_values += other.nan_values;
         self.saturated_values += other.saturated_values;
         if let Some(at) = other.first_nan {
@@ -289,7 +289,7 @@ pub fn check_output(path: &Path) -> Result<()> {
 /// Writes through `write` to a temporary file next to `path`, then renames it
 /// over `path`. On any error the temporary file is removed and `path` is
 /// untouched.
-pub fn write_atomic(
+pub(crate) fn write_atomic(
     path: &Path,
     write: impl FnOnce(&mut std::io::BufWriter<&mut std::fs::File>) -> std::io::Result<()>,
 ) -> Result<()> {

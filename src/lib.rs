@@ -1,12 +1,28 @@
 //! phongref: a ray-casting reference renderer for the classic empirical
 //! illumination models (Phong, Blinn-Phong), with the rasterizing shading
-//! modes it judges.
+//! modes it judges and an oracle that measures how far an image is from
+//! the reference.
 //!
-//! Data flows one way: a [`scene::Scene`] is loaded and validated, turned
-//! into world [`geometry::Geometry`] and an [`accel::Accel`], and rendered by
-//! the [`raycast::RayCaster`] (or drawn by the [`raster::Rasterizer`] in a
-//! shading mode) into a [`film::Film`]. Every renderer evaluates
-//! the one equation in [`lighting`].
+//! Data flows one way: a [`Scene`] is loaded and validated
+//! ([`Scene::load`]), turned into world [`geometry::Geometry`] and a BVH
+//! ([`Prepared`]), and ray-cast in f64 into a [`Film`]
+//! ([`Prepared::render`]), or drawn by the [`Rasterizer`] in a shading
+//! [`Mode`]. Every renderer evaluates the one equation in [`lighting`].
+//! [`oracle::compare`] measures an image against a reference.
+//!
+//! ```no_run
+//! use phongref::{oracle, Mode, Prepared, Rasterizer, RenderOptions, Scene};
+//!
+//! let scene = Scene::load("reference/three_spheres.toml".as_ref())?;
+//! let prepared = Prepared::from_scene(scene, true, 0.0);
+//! let no_shadows = RenderOptions { no_shadows: true, ..RenderOptions::default() };
+//! let (reference, _) = prepared.render(&no_shadows, &|_| {});
+//! let rasterizer = Rasterizer::new(&prepared.scene, &prepared.geometry);
+//! let (phong, _) = rasterizer.draw(Mode::Phong);
+//! let metrics = oracle::compare(&reference, &phong, &oracle::Options::default())?;
+//! println!("RMSE {}", metrics.rmse);
+//! # Ok::<(), phongref::Error>(())
+//! ```
 
 #![warn(missing_docs)]
 
@@ -26,9 +42,14 @@ pub mod raster;
 pub mod raycast;
 pub mod real;
 pub mod report;
-pub mod sampling;
+mod sampling;
 pub mod scene;
 pub mod threads;
-pub mod timing;
+mod timing;
 
 pub use error::{Error, Result};
+pub use film::Film;
+pub use pipeline::Prepared;
+pub use raster::{Mode, RasterStats, Rasterizer};
+pub use raycast::{Precision, RenderOptions, RenderStats};
+pub use scene::Scene;

@@ -188,7 +188,7 @@ impl<R: Real> Light<R> {
     /// attenuation unless `attenuation`: the scene plan passes `false` only
     /// where the factor is exactly 1, so the result is the same.
     #[inline(always)]
-    pub fn incident_with(
+    pub(crate) fn incident_with(
         &self,
         p: V3<R>,
         uv: [R; 2],

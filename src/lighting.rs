@@ -153,7 +153,7 @@ pub struct Environment<'a, R> {
 /// Which terms of the equation a kernel evaluates: the scene plan picks a
 /// kernel whose terms the scene needs, and the compiler removes the rest.
 /// Every kernel computes the same bits wherever its terms suffice.
-pub trait Kernel: Send + Sync + 'static {
+pub(crate) trait Kernel: Send + Sync + 'static {
     /// Evaluate the specular term (some material has `ks > 0`).
     const SPECULAR: bool;
     /// Evaluate spot cones (some light is a spot).
@@ -167,7 +167,7 @@ pub trait Kernel: Send + Sync + 'static {
 }
 
 /// A kernel with the given terms.
-pub struct Terms<
+pub(crate) struct Terms<
     const SPECULAR: bool,
     const SPOT: bool,
     const ATTENUATION: bool,
@@ -186,7 +186,7 @@ impl<const S: bool, const P: bool, const A: bool, const R: bool, const V: bool> 
 }
 
 /// The general kernel: every term.
-pub type General = Terms<true, true, true, true, true>;
+pub(crate) type General = Terms<true, true, true, true, true>;
 
 /// The full equation at one point, every term evaluated.
 ///
@@ -214,7 +214,7 @@ pub fn shade<R: Real>(
 
 /// The equation with only the terms of kernel `K`: identical to [`shade`]
 /// for a scene that needs no more than those terms.
-pub fn shade_with<R: Real, K: Kernel>(
+pub(crate) fn shade_with<R: Real, K: Kernel>(
     sp: &ShadingPoint<R>,
     m: &Material<R>,
     env: &Environment<R>,

@@ -18,7 +18,7 @@ pub struct Prepared {
     /// Its world geometry.
     pub geometry: Geometry,
     /// The BVH over `geometry`.
-    pub accel: Accel,
+    pub(crate) accel: Accel,
     /// Seconds to read and validate the scene and its meshes.
     pub load_s: f64,
     /// Seconds to build geometry and BVH.
@@ -47,6 +47,12 @@ impl Prepared {
             load_s,
             build_s: start.elapsed().as_secs_f64(),
         }
+    }
+
+    /// The plan a render with `options` follows: what it keeps, what it
+    /// leaves out, and why.
+    pub fn plan(&self, options: &RenderOptions) -> crate::plan::Plan {
+        crate::raycast::plan_for(&self.scene, &self.geometry, options)
     }
 
     /// Ray-casts the scene.

@@ -102,7 +102,7 @@ impl Plan {
     }
 
     /// Calls `job` with the kernel type for this plan's terms.
-    pub fn dispatch<J: KernelJob>(&self, job: J) -> J::Output {
+    pub(crate) fn dispatch<J: KernelJob>(&self, job: J) -> J::Output {
         dispatch1(self, job)
     }
 
@@ -267,7 +267,7 @@ fn sees_only_outside(scene: &Scene, c: glam::DVec3, r: f64) -> bool {
 }
 
 /// Work that runs with a kernel chosen at run time.
-pub trait KernelJob {
+pub(crate) trait KernelJob {
     /// What the work returns.
     type Output;
     /// Runs the work with kernel `K`.

@@ -12,6 +12,7 @@ use rayon::prelude::*;
 use crate::accel::wide::PACKET;
 use crate::accel::{offset_origin, Accel, Hit, Prim, Ray64};
 use crate::camera::Frame;
+use crate::error::{Error, Result};
 use crate::film::{Film, Repairs};
 use crate::geometry::Geometry;
 use crate::light::Light;
@@ -56,6 +57,23 @@ pub struct RenderOptions {
 }
 
 impl RenderOptions {
+    /// Checks the overrides as the scene loader checks the scene's own
+    /// values: samples per pixel a square k*k >= 1, light samples >= 1.
+    /// A render with options that fail this is not meaningful.
+    pub fn check(&self) -> Result<()> {
+        if let Some(spp) = self.samples_per_pixel {
+            if spp == 0 || crate::sampling::exact_sqrt(spp).is_none() {
+                return Err(Error::Usage(format!(
+                    "samples per pixel must be a square k*k >= 1, not {spp}"
+                )));
+            }
+        }
+        if self.light_samples == Some(0) {
+            return Err(Error::Usage("light samples must be at least 1".into()));
+        }
+        Ok(())
+    }
+
     /// The effective settings in words, for the EXR header:
     /// `shadows=true spp=1 light_samples=scene precision=f64`.
     pub fn describe(&self, scene: &Scene) -> String {
@@ -88,7 +106,7 @@ pub struct RenderStats {
 }
 
 /// A scene ready to ray-cast: geometry and its BVH.
-pub struct RayCaster<'a> {
+pub(crate) struct RayCaster<'a> {
     scene: &'a Scene,
     geometry: &'a Geometry,
     accel: &'a Accel,
@@ -187,11 +205,6 @@ impl<'a> RayCaster<'a> {
                 .samples_per_pixel
                 .unwrap_or(scene.render.samples_per_pixel),
         }
-    }
-
-    /// The plan this render follows.
-    pub fn plan(&self) -> &Plan {
-        &self.plan
     }
 
     /// Renders the image with the kernel the plan picks; `progress` is

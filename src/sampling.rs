@@ -65,3 +65,26 @@ pub fn light_uv(pixel: u64, ps: u32, light: usize, s: u32, n: u32) -> [f64; 2] {
         unit2(hash4(pixel, ps as u64, light as u64, s as u64 + 1)),
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Found by fuzzing: `k * k` overflowed for sample counts near
+    /// `u32::MAX`; they take the strip layout, and every sample stays in
+    /// the unit square.
+    #[test]
+    fn sample_counts_near_u32_max_stay_in_the_unit_square() {
+        assert_eq!(exact_sqrt(65535 * 65535), Some(65535));
+        assert_eq!(exact_sqrt(u32::MAX), None);
+        for n in [u32::MAX, 4294901761, 65535 * 65535] {
+            for s in [0, 1, n / 2, n - 1] {
+                let [u, v] = stratified(s, n, [0.5, 0.5]);
+                assert!(
+                    (0.0..1.0).contains(&u) && (0.0..1.0).contains(&v),
+                    "{s} of {n}"
+                );
+            }
+        }
+    }
+}

@@ -412,7 +412,12 @@ fn remaining_error_rows_of_the_readme_table() {
     let out = dir.path().join("o.exr");
     for (flag, value, message) in [
         ("--threads", "0", "--threads must be at least 1"),
-        ("--spp", "3", "--spp must be a square"),
+        ("--spp", "3", "--spp: samples per pixel must be a square"),
+        (
+            "--light-samples",
+            "0",
+            "--light-samples: light samples must be at least 1",
+        ),
     ] {
         let (code, err) = phongref(&[
             "render",
@@ -449,16 +454,6 @@ fn sample_counts_near_u32_max_are_errors_not_overflows() {
     );
     let scene = Scene::from_source(Path::new("ok.toml"), &src).unwrap();
     assert_eq!(scene.render.samples_per_pixel, 65535 * 65535);
-    // Light samples near u32::MAX take the strip layout, not an overflow.
-    for n in [u32::MAX, 4294901761, 65535 * 65535] {
-        for s in [0, 1, n / 2, n - 1] {
-            let [u, v] = phongref::sampling::stratified(s, n, [0.5, 0.5]);
-            assert!(
-                (0.0..1.0).contains(&u) && (0.0..1.0).contains(&v),
-                "{s} of {n}"
-            );
-        }
-    }
 }
 
 /// Found by fuzzing: tobj panics on an MTL colour of fewer than three

@@ -4,7 +4,7 @@
 mod common;
 
 use phongref::pipeline::Prepared;
-use phongref::raycast::{Precision, RayCaster, RenderOptions};
+use phongref::raycast::{Precision, RenderOptions};
 
 fn reference_sources() -> Vec<(String, String)> {
     let mut v: Vec<(String, String)> = std::fs::read_dir(common::reference_dir())
@@ -131,14 +131,7 @@ fn lean_kernels_give_the_same_bits_as_the_general_path() {
 
 fn plan_of(src: &str, tessellate: bool) -> phongref::plan::Plan {
     let prepared = Prepared::from_scene(common::scene(src), tessellate, 0.0);
-    RayCaster::new(
-        &prepared.scene,
-        &prepared.geometry,
-        &prepared.accel,
-        &RenderOptions::default(),
-    )
-    .plan()
-    .clone()
+    prepared.plan(&RenderOptions::default())
 }
 
 #[test]

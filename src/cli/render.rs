@@ -21,9 +21,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
                 output::not_an_input(out, prepared.scene.input_files())?;
             }
             if args.explain {
-                let plan =
-                    phongref::raycast::plan_for(&prepared.scene, &prepared.geometry, &options);
-                output::explain(&plan.explain(), args.out.json);
+                output::explain(&prepared.plan(&options).explain(), args.out.json);
             }
             let cam = &prepared.scene.camera;
             let progress = Progress::new(cam.width as u64 * cam.height as u64);
@@ -63,12 +61,27 @@ pub fn run(args: RenderArgs) -> Result<()> {
     Ok(())
 }
 
-/// The render options the flags ask for.
+/// The render options the flags ask for, checked flag by flag.
 fn options(args: &RenderArgs) -> Result<RenderOptions> {
-    if let Some(spp) = args.spp {
-        if spp == 0 || phongref::sampling::exact_sqrt(spp).is_none() {
-            return Err(Error::Usage("--spp must be a square k*k >= 1".into()));
-        }
+    for (flag, options) in [
+        (
+            "--spp",
+            RenderOptions {
+                samples_per_pixel: args.spp,
+                ..RenderOptions::default()
+            },
+        ),
+        (
+            "--light-samples",
+            RenderOptions {
+                light_samples: args.light_samples,
+                ..RenderOptions::default()
+            },
+        ),
+    ] {
+        options
+            .check()
+            .map_err(|e| Error::Usage(format!("{flag}: {e}")))?;
     }
     Ok(RenderOptions {
         precision: args.precision.into(),

@@ -10,7 +10,7 @@
 use crate::film::{to_u8, Film};
 
 /// The sRGB-encoded 8-bit RGB bytes FLIP is given for `film`.
-pub fn srgb8(film: &Film) -> Vec<u8> {
+pub(crate) fn srgb8(film: &Film) -> Vec<u8> {
     film.rgb.iter().map(|&v| to_u8(v, true)).collect()
 }
 

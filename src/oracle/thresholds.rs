@@ -99,7 +99,7 @@ impl IdiffThresholds {
 
     /// Checks that every threshold is a number >= 0 and every share a
     /// percentage.
-    pub fn validate(&self) -> Result<()> {
+    pub(crate) fn validate(&self) -> Result<()> {
         let values = [
             ("fail", self.fail),
             ("hardfail", self.hard_fail),
@@ -168,7 +168,7 @@ impl Metric {
     }
 
     /// True for PSNR, a similarity: larger values are better.
-    pub fn higher_is_better(self) -> bool {
+    pub(crate) fn higher_is_better(self) -> bool {
         self == Metric::Psnr
     }
 
@@ -236,7 +236,7 @@ impl Limit {
     }
 
     /// True when `m` breaks this limit (a NaN metric breaks every limit).
-    pub fn broken_by(&self, m: &Metrics) -> bool {
+    pub(crate) fn broken_by(&self, m: &Metrics) -> bool {
         let worse = if self.metric.higher_is_better() {
             Ordering::Less
         } else {

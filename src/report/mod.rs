@@ -16,7 +16,7 @@
 //!   fitted slope of log error against log samples.
 //!
 //! Every render is timed as the median of several runs after a warm-up
-//! ([`sweep::Meter`]). The folder gets `report.md`, `report.json`,
+//! (the sweep's meter). The folder gets `report.md`, `report.json`,
 //! `report.csv`, the plots `error_vs_time.{svg,png}` and
 //! `convergence.{svg,png}`, the images and heatmaps, and `index.html`.
 

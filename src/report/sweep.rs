@@ -6,7 +6,7 @@
 //!   convergence series;
 //! - [`resized`]: the scene's camera at a smaller image size, for the
 //!   convergence series;
-//! - [`Meter`]: warm-up, repeated timed runs, their median, and progress.
+//! - `Meter`: warm-up, repeated timed runs, their median, and progress.
 
 use std::time::Instant;
 
@@ -171,13 +171,13 @@ pub fn resized(scene: &Scene, pixels: u32) -> Scene {
 
 /// Work units of one ray-cast run: pixels x spp x (1 + light samples, the
 /// camera ray plus one shading sample and shadow ray per light sample).
-pub fn raycast_cost(scene: &Scene, spp: u32, light_samples: Option<u32>) -> u64 {
+pub(crate) fn raycast_cost(scene: &Scene, spp: u32, light_samples: Option<u32>) -> u64 {
     let pixels = u64::from(scene.camera.width) * u64::from(scene.camera.height);
     pixels * u64::from(spp) * (1 + light_work(scene, light_samples))
 }
 
 /// Shading samples per camera ray.
-pub fn light_work(scene: &Scene, light_samples: Option<u32>) -> u64 {
+pub(crate) fn light_work(scene: &Scene, light_samples: Option<u32>) -> u64 {
     scene
         .lights
         .iter()
@@ -189,7 +189,7 @@ pub fn light_work(scene: &Scene, light_samples: Option<u32>) -> u64 {
 }
 
 /// Work units of one rasterized frame (a fraction of a ray cast's).
-pub fn raster_cost(scene: &Scene) -> u64 {
+pub(crate) fn raster_cost(scene: &Scene) -> u64 {
     (u64::from(scene.camera.width) * u64::from(scene.camera.height)).div_ceil(4)
 }
 
@@ -206,7 +206,7 @@ pub struct Timing {
 }
 
 /// Times renders and reports progress in work units.
-pub struct Meter<'a> {
+pub(crate) struct Meter<'a> {
     /// Called with work units done.
     pub progress: &'a (dyn Fn(u64) + Sync),
     /// Timed runs after the warm-up: at most this many.
@@ -264,14 +264,14 @@ impl Meter<'_> {
     }
 
     /// The work units `time` reports for a job of `cost` per run.
-    pub fn planned(&self, cost: u64) -> u64 {
+    pub(crate) fn planned(&self, cost: u64) -> u64 {
         cost * u64::from(1 + 3 * self.max_runs)
     }
 }
 
 /// Least-squares slope of `ln y` against `ln x` over the points with both
 /// positive and finite; NaN with fewer than two.
-pub fn log_log_slope(points: &[(f64, f64)]) -> f64 {
+pub(crate) fn log_log_slope(points: &[(f64, f64)]) -> f64 {
     let pts: Vec<(f64, f64)> = points
         .iter()
         .filter(|(x, y)| *x > 0.0 && *y > 0.0 && x.is_finite() && y.is_finite())

@@ -5,9 +5,9 @@
 //! and out-of-range values with the file, line and key, loads the OBJ meshes
 //! it names and resolves materials.
 
-pub mod locate;
+pub(crate) mod locate;
 mod obj;
-pub mod schema;
+pub(crate) mod schema;
 pub mod shapes;
 mod validate;
 
