@@ -107,6 +107,20 @@ impl Camera {
         )
     }
 
+    /// The same perspective in WebGPU's (and Direct3D's, Metal's) clip
+    /// space: depth z in [0, w], near at 0, far at w; y up, as in OpenGL.
+    /// Vulkan's clip space has y down: negate the second row there.
+    pub fn webgpu_projection_matrix(&self) -> DMat4 {
+        let f = 1.0 / (self.fov_y.to_radians() * 0.5).tan();
+        let (n, fa) = (self.near, self.far);
+        DMat4::from_cols(
+            DVec4::new(f / self.aspect(), 0.0, 0.0, 0.0),
+            DVec4::new(0.0, f, 0.0, 0.0),
+            DVec4::new(0.0, 0.0, fa / (n - fa), -1.0),
+            DVec4::new(0.0, 0.0, fa * n / (n - fa), 0.0),
+        )
+    }
+
     /// The `gluPerspective` projection matrix (OpenGL clip space, z in [-w, w]).
     pub fn projection_matrix(&self) -> DMat4 {
         let f = 1.0 / (self.fov_y.to_radians() * 0.5).tan();

@@ -21,7 +21,8 @@ use crate::lighting::{Material, Model};
 use crate::scene::{shapes, Object, Scene, Shape, Tessellation, TriMesh, NO_MATERIAL};
 
 /// The resolved scene as one JSON object: `camera`, `viewport`,
-/// `view_matrix`, `projection_matrix`, `view_projection_matrix`, `render`,
+/// `view_matrix`, `projection_matrix`, `view_projection_matrix`,
+/// `webgpu_projection_matrix`, `render`,
 /// `lights`, `materials`, `objects` and the total `triangles` the
 /// rasterizer draws.
 pub fn scene_json(scene: &Scene) -> Value {
@@ -35,6 +36,7 @@ pub fn scene_json(scene: &Scene) -> Value {
         "view_matrix": cols(view),
         "projection_matrix": cols(projection),
         "view_projection_matrix": cols(projection * view),
+        "webgpu_projection_matrix": cols(cam.webgpu_projection_matrix()),
         "render": render_json(scene),
         "lights": scene.lights.iter().map(light_json).collect::<Vec<_>>(),
         "materials": (0..scene.materials.len()).map(|i| material_json(scene, i as u32)).collect::<Vec<_>>(),

@@ -8,6 +8,7 @@ use std::collections::HashMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use crate::aov::Aovs;
 use crate::error::{Error, Result};
 
 /// A linear RGB image with per-pixel coverage; row 0 is the top row.
@@ -21,6 +22,8 @@ pub struct Film {
     pub rgb: Vec<f32>,
     /// Coverage per pixel: the fraction of its samples that hit geometry.
     pub alpha: Vec<f32>,
+    /// Extra channels (depth, normal, primitive), when asked for.
+    pub aovs: Aovs,
 }
 
 impl Film {
@@ -32,6 +35,7 @@ impl Film {
             height,
             rgb: vec![0.0; 3 * n],
             alpha: vec![0.0; n],
+            aovs: Aovs::default(),
         }
     }
 
@@ -58,24 +62,37 @@ impl Film {
     }
 
     /// Writes an EXR: f32 channels R, G, B (raw linear values) and A
-    /// (coverage), with `attributes` as text header attributes.
+    /// (coverage), the AOV channels the film has ([`crate::aov`]), and
+    /// `attributes` as text header attributes.
     pub fn write_exr(&self, path: &Path, attributes: &[(String, String)]) -> Result<()> {
         use exr::prelude::*;
         let (w, h) = (self.width as usize, self.height as usize);
-        let channel = |name: &str, c: usize| {
-            let data: Vec<f32> = if c == 3 {
-                self.alpha.clone()
-            } else {
-                self.rgb.iter().skip(c).step_by(3).copied().collect()
-            };
-            AnyChannel::new(name, FlatSamples::F32(data))
+        let every = |v: &[f32], c: usize, n: usize| -> Vec<f32> {
+            v.iter().skip(c).step_by(n).copied().collect()
         };
-        let channels = AnyChannels::sort(SmallVec::from_vec(vec![
-            channel("R", 0),
-            channel("G", 1),
-            channel("B", 2),
-            channel("A", 3),
-        ]));
+        let f32s = |name: &str, data: Vec<f32>| AnyChannel::new(name, FlatSamples::F32(data));
+        let u32s =
+            |name: &str, data: &[u32]| AnyChannel::new(name, FlatSamples::U32(data.to_vec()));
+        let mut list = vec![
+            f32s("R", every(&self.rgb, 0, 3)),
+            f32s("G", every(&self.rgb, 1, 3)),
+            f32s("B", every(&self.rgb, 2, 3)),
+            f32s("A", self.alpha.clone()),
+        ];
+        let a = &self.aovs;
+        if let Some(z) = &a.depth {
+            list.push(f32s("Z", z.clone()));
+        }
+        if let Some(n) = &a.normal {
+            for (c, name) in ["N.X", "N.Y", "N.Z"].into_iter().enumerate() {
+                list.push(f32s(name, every(n, c, 3)));
+            }
+        }
+        if let (Some(prim), Some(surface)) = (&a.prim, &a.surface) {
+            list.push(u32s("prim.id", prim));
+            list.push(u32s("prim.surface", surface));
+        }
+        let channels = AnyChannels::sort(SmallVec::from_vec(list));
         let layer_attributes = LayerAttributes {
             software_name: Some(Text::from(concat!("phongref ", env!("CARGO_PKG_VERSION")))),
             ..LayerAttributes::default()
@@ -122,21 +139,28 @@ impl Film {
         let (w, h) = (layer.size.width(), layer.size.height());
         let mut film = Film::new(w as u32, h as u32);
         film.alpha.fill(1.0);
+        let n = film.alpha.len();
         for ch in &layer.channel_data.list {
-            let name = ch.name.to_string();
-            let c = match name.as_str() {
-                "R" => 0,
-                "G" => 1,
-                "B" => 2,
-                "A" => 3,
-                _ => continue,
-            };
-            for (i, v) in ch.sample_data.values_as_f32().enumerate() {
-                if c == 3 {
-                    film.alpha[i] = v;
-                } else {
-                    film.rgb[3 * i + c] = v;
+            let values = || ch.sample_data.values_as_f32();
+            let a = &mut film.aovs;
+            match ch.name.to_string().as_str() {
+                "R" => fill(&mut film.rgb, 0, 3, values()),
+                "G" => fill(&mut film.rgb, 1, 3, values()),
+                "B" => fill(&mut film.rgb, 2, 3, values()),
+                "A" => fill(&mut film.alpha, 0, 1, values()),
+                "Z" => fill(a.depth.get_or_insert_with(|| vec![0.0; n]), 0, 1, values()),
+                name @ ("N.X" | "N.Y" | "N.Z") => {
+                    let c = usize::from(name.as_bytes()[2] - b'X');
+                    fill(
+                        a.normal.get_or_insert_with(|| vec![0.0; 3 * n]),
+                        c,
+                        3,
+                        values(),
+                    );
                 }
+                "prim.id" => a.prim = Some(ids(&ch.sample_data)),
+                "prim.surface" => a.surface = Some(ids(&ch.sample_data)),
+                _ => {}
             }
         }
         Ok(film)
@@ -246,6 +270,21 @@ impl Repairs {
             self.nan_values,
             if self.nan_values == 1 { "" } else { "s" }
         ))
+    }
+}
+
+/// Writes `values` into every `stride`-th element of `dst` from `first`.
+fn fill(dst: &mut [f32], first: usize, stride: usize, values: impl Iterator<Item = f32>) {
+    for (d, v) in dst.iter_mut().skip(first).step_by(stride).zip(values) {
+        *d = v;
+    }
+}
+
+/// An id channel: exact when stored as u32, else rounded from floats.
+fn ids(samples: &exr::prelude::FlatSamples) -> Vec<u32> {
+    match samples {
+        exr::prelude::FlatSamples::U32(v) => v.clone(),
+        other => other.values_as_f32().map(|v| v as u32).collect(),
     }
 }
 

@@ -27,6 +27,7 @@
 #![warn(missing_docs)]
 
 pub mod accel;
+pub mod aov;
 pub mod bvhbench;
 pub mod camera;
 pub mod error;

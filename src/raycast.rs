@@ -11,6 +11,7 @@ use rayon::prelude::*;
 
 use crate::accel::wide::PACKET;
 use crate::accel::{offset_origin, Accel, Hit, Prim, Ray64};
+use crate::aov::{self, AovSample, AovSet, Aovs};
 use crate::camera::Frame;
 use crate::error::{Error, Result};
 use crate::film::{Film, Repairs};
@@ -54,6 +55,8 @@ pub struct RenderOptions {
     /// (`--single-rays`): the same image and ray counts, for proofs of
     /// equivalence and benchmarks.
     pub single_rays: bool,
+    /// Extra channels to record (`--aov`): depth, normal, primitive.
+    pub aovs: AovSet,
 }
 
 impl RenderOptions {
@@ -90,7 +93,21 @@ impl RenderOptions {
             },
             self.terminator.unwrap_or(scene.render.terminator),
             if self.general { "general" } else { "scene" },
-        )
+        ) + &self.describe_aovs()
+    }
+
+    /// ` aovs=depth,prim`, or nothing.
+    fn describe_aovs(&self) -> String {
+        let a = self.aovs;
+        let names: Vec<&str> = [(a.depth, "depth"), (a.normal, "normal"), (a.prim, "prim")]
+            .into_iter()
+            .filter_map(|(on, name)| on.then_some(name))
+            .collect();
+        if names.is_empty() {
+            String::new()
+        } else {
+            format!(" aovs={}", names.join(","))
+        }
     }
 }
 
@@ -112,6 +129,7 @@ pub(crate) struct RayCaster<'a> {
     accel: &'a Accel,
     lights: Vec<Light<f64>>,
     lights_f32: Vec<Light<f32>>,
+    aovs: AovSet,
     materials_f32: Vec<Material<f32>>,
     precision: Precision,
     terminator: Terminator,
@@ -137,6 +155,8 @@ struct TileState<'t> {
     repairs: &'t mut Repairs,
     /// The tile's pixels so far.
     out: &'t mut TilePixels,
+    /// What each pixel's first sample saw, when AOVs are recorded.
+    aov: &'t mut Vec<AovSample>,
 }
 
 /// A shadow-ray query: the ray, its range, and the primitive it must not
@@ -196,6 +216,7 @@ impl<'a> RayCaster<'a> {
             lights_f32: lights.iter().map(Light::cast).collect(),
             materials_f32: scene.materials.iter().map(Material::cast).collect(),
             precision: options.precision,
+            aovs: options.aovs,
             terminator: options.terminator.unwrap_or(scene.render.terminator),
             lights,
             plan: plan_for(scene, geometry, options),
@@ -222,13 +243,14 @@ impl<'a> RayCaster<'a> {
         let tiles_x = w.div_ceil(TILE);
         let tiles = (tiles_x * h.div_ceil(TILE)) as usize;
         let shadow_rays = AtomicU64::new(0);
-        let results: Vec<(TilePixels, Repairs)> = (0..tiles)
+        let results: Vec<(TilePixels, Repairs, Vec<AovSample>)> = (0..tiles)
             .into_par_iter()
             .map(|t| {
                 let (x0, y0) = ((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
                 let mut shadows = 0;
                 let mut out = Vec::with_capacity((TILE * TILE) as usize);
                 let mut repairs = Repairs::default();
+                let mut aov = Vec::new();
                 let mut ahead = Ahead::new();
                 let x1 = (x0 + TILE).min(w);
                 for y in y0..(y0 + TILE).min(h) {
@@ -239,24 +261,35 @@ impl<'a> RayCaster<'a> {
                             ahead: &mut ahead,
                             repairs: &mut repairs,
                             out: &mut out,
+                            aov: &mut aov,
                         };
                         self.pixels::<K>(xs, y, &mut tile);
                     }
                 }
                 shadow_rays.fetch_add(shadows, Ordering::Relaxed);
                 progress(out.len() as u64);
-                (out, repairs)
+                (out, repairs, aov)
             })
             .collect();
         let mut film = Film::new(w, h);
         let mut repairs = Repairs::default();
-        for (t, (tile, tile_repairs)) in results.into_iter().enumerate() {
+        let record = self.aovs.any();
+        let mut samples = vec![AovSample::MISS; if record { film.alpha.len() } else { 0 }];
+        for (t, (tile, tile_repairs, aov)) in results.into_iter().enumerate() {
             repairs.merge(&tile_repairs);
             let (x0, y0) = ((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
             let tw = (x0 + TILE).min(w) - x0;
             for (k, (rgb, a)) in tile.into_iter().enumerate() {
                 film.set(x0 + k as u32 % tw, y0 + k as u32 / tw, rgb, a);
             }
+            for (k, sample) in aov.into_iter().enumerate() {
+                let (x, y) = (x0 + k as u32 % tw, y0 + k as u32 / tw);
+                samples[y as usize * w as usize + x as usize] = sample;
+            }
+        }
+        if record {
+            let surfaces = aov::surfaces(self.geometry);
+            film.aovs = Aovs::from_samples(self.aovs, &samples, &surfaces);
         }
         let stats = RenderStats {
             primary_rays: w as u64 * h as u64 * self.spp as u64,
@@ -294,6 +327,12 @@ impl<'a> RayCaster<'a> {
             }
             let surfaces: [Option<Surface>; PACKET] =
                 std::array::from_fn(|l| found[l].map(|hit| self.surface(&rays[l].0, &hit)));
+            if s == 0 && self.aovs.any() {
+                for l in 0..n {
+                    tile.aov
+                        .push(self.aov_sample(&rays[l].0, found[l], &surfaces[l]));
+                }
+            }
             let pixels: [u64; PACKET] = std::array::from_fn(|l| pixel(xs.start + l as u32));
             let ahead = &mut *tile.ahead;
             self.trace_ahead::<K>(&surfaces[..n], &pixels, s, ahead);
@@ -315,6 +354,22 @@ impl<'a> RayCaster<'a> {
             let c = sum[l] / self.spp as f64;
             let rgb = tile.repairs.store_rgb(c.to_f64(), (x, y));
             tile.out.push((rgb, hits[l] as f32 / self.spp as f32));
+        }
+    }
+
+    /// What the AOVs record of a camera ray's hit (or miss).
+    fn aov_sample(&self, ray: &Ray64, hit: Option<Hit>, surf: &Option<Surface>) -> AovSample {
+        let (Some(hit), Some(surf)) = (hit, surf) else {
+            return AovSample::MISS;
+        };
+        let prim = match hit.prim {
+            Prim::Triangle(i) => i,
+            Prim::Sphere(i) => self.geometry.triangles.len() as u32 + i,
+        };
+        AovSample {
+            depth: (hit.t * ray.dir.dot(self.frame.forward)) as f32,
+            normal: surf.sp.n.to_f64().map(|v| v as f32),
+            prim,
         }
     }
 

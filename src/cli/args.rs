@@ -100,9 +100,12 @@ pub struct CompareArgs {
     /// Fail when psnr is below VALUE dB.
     #[arg(long = "fail-below", value_name = "psnr=VALUE")]
     pub fail_below: Vec<String>,
-    /// Compare only pixels the reference covers (its EXR A channel > 0), or,
-    /// with FILE, pixels where the mask image is white (R >= 0.5). A bare
-    /// --mask goes after the two images.
+    /// Compare only pixels the reference covers (its EXR A channel > 0);
+    /// with `interior[=N]`, only those farther than N pixels (default 1)
+    /// from an edge between surfaces, a depth discontinuity or an uncovered
+    /// pixel (the reference needs `render --aov depth,prim`); with FILE,
+    /// pixels where the mask image is white (R >= 0.5). A bare --mask goes
+    /// after the two images.
     #[arg(long, value_name = "FILE", num_args = 0..=1, default_missing_value = "")]
     pub mask: Option<OsString>,
     /// Write a heatmap of the per-pixel error (magma, with a scale bar).
@@ -207,6 +210,10 @@ pub struct RenderArgs {
     /// Trace each ray on its own, not in packets (same image, slower).
     #[arg(long)]
     pub single_rays: bool,
+    /// Extra EXR channels, comma-separated: depth (Z), normal (N.X, N.Y,
+    /// N.Z), prim (prim.id, prim.surface).
+    #[arg(long, value_name = "LIST")]
+    pub aov: Option<String>,
 }
 
 /// `phongref raster`.

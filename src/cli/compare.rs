@@ -71,6 +71,14 @@ fn options(a: &CompareArgs, reference: &Film) -> Result<oracle::Options> {
     let mask = match &a.mask {
         None => oracle::Mask::All,
         Some(p) if p.is_empty() => oracle::Mask::ReferenceCoverage,
+        Some(p) if p == "interior" => oracle::Mask::Interior(1),
+        Some(p) if p.to_string_lossy().starts_with("interior=") => {
+            let n = p.to_string_lossy()["interior=".len()..].to_string();
+            let n = n.parse().map_err(|_| {
+                Error::Usage(format!("--mask interior=N: `{n}` is not a whole number"))
+            })?;
+            oracle::Mask::Interior(n)
+        }
         Some(p) => {
             let p = Path::new(p);
             let mask = oracle::read_image(p, false)?;

@@ -2,6 +2,7 @@
 
 use std::time::Instant;
 
+use phongref::aov::AovSet;
 use phongref::pipeline::{exr_attributes, Prepared};
 use phongref::raycast::{RenderOptions, RenderStats};
 use phongref::{Error, Result};
@@ -91,6 +92,10 @@ fn options(args: &RenderArgs) -> Result<RenderOptions> {
         terminator: args.terminator.map(Into::into),
         general: args.general,
         single_rays: args.single_rays,
+        aovs: match &args.aov {
+            Some(list) => AovSet::parse(list).map_err(|e| Error::Usage(format!("--aov: {e}")))?,
+            None => AovSet::default(),
+        },
     })
 }
 

@@ -30,6 +30,7 @@
 
 pub mod flip;
 mod heatmap;
+pub mod interior;
 mod metrics;
 mod testing;
 mod text;
@@ -62,6 +63,11 @@ pub enum Mask {
     /// Pixels whose R value in this image (same size) is at least 0.5:
     /// white is compared, black is not.
     Image(Film),
+    /// Covered pixels of the reference farther than this many pixels from
+    /// an edge between surfaces, a depth discontinuity or an uncovered
+    /// pixel, from the reference's depth and primitive channels
+    /// ([`interior`]).
+    Interior(u32),
 }
 
 impl Mask {
@@ -75,6 +81,7 @@ impl Mask {
                 check_same_size(reference, "the reference", mask, "the mask")?;
                 Ok(mask.rgb.chunks_exact(3).map(|p| p[0] >= 0.5).collect())
             }
+            Mask::Interior(n) => interior::interior(reference, *n),
         }
     }
 }
