@@ -1,6 +1,6 @@
 //! Every reference scene with a golden, rendered by phongref and read from
 //! its golden EXR, against the independent caster of
-//! `tests/common/independent.rs` (written from SCENE_FORMAT.md, sharing
+//! `tests/common/independent.rs` (written from docs/scene-format.md, sharing
 //! nothing with the renderer but the parsed scene's numbers).
 //!
 //! Pixels are compared where the pixel centre and its 8 neighbours half a

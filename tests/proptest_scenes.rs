@@ -1,6 +1,10 @@
 //! Property test: random scenes through every renderer, with exact
 //! invariants.
 //!
+//! (One file of about 2,000 lines, on purpose: the scene model, its
+//! generators, the files written from it and the checks are one test and
+//! are read together; the sections are marked.)
+//!
 //! Each case is a random scene file, with random OBJ/MTL files written
 //! beside it in a temporary folder, loaded with `Scene::from_source`.
 //! The scenes cover:

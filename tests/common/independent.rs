@@ -1,5 +1,8 @@
-//! An independent ray caster for the golden tests, written from
-//! SCENE_FORMAT.md alone.
+//! An independent ray caster for the golden tests, written from the
+//! contract (docs/scene-format.md) alone.
+//!
+//! (One file of about 1,000 lines, on purpose: a test greps it as a whole
+//! for uses of phongref, so everything independent lives here.)
 //!
 //! From phongref it reads only the parsed scene's numbers (camera, render
 //! settings, lights, materials, analytic shapes); the camera rays, the
