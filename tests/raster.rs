@@ -15,16 +15,20 @@ use phongref::raycast::RenderOptions;
 use phongref::real::V3;
 use phongref::scene::Scene;
 
+mod common;
+
+use common::{
+    directional, disk, json_run, material, mesh, phongref_in, plane, point, rect, sorted_keys,
+    sphere, spot, stderr, temp_folder, SceneText,
+};
+
 fn scene(src: &str) -> Scene {
     Scene::from_source(Path::new("x.toml"), src).expect("valid scene")
 }
 
 /// A scene whose meshes live in a temporary folder: `(name, obj text)`.
-fn scene_with_meshes(src: &str, meshes: &[(&str, String)]) -> (Scene, tempfile::TempDir) {
-    let dir = tempfile::tempdir().expect("temp dir");
-    for (name, text) in meshes {
-        std::fs::write(dir.path().join(name), text).expect("write mesh");
-    }
+fn scene_with_meshes(src: &str, meshes: &[(&str, &str)]) -> (Scene, tempfile::TempDir) {
+    let dir = temp_folder(meshes);
     let s = Scene::from_source(&dir.path().join("x.toml"), src).expect("valid scene");
     (s, dir)
 }
@@ -216,90 +220,68 @@ fn assert_close_where_both_cover(a: &Film, b: &Film, tol: f32) -> Agreement {
     Agreement { pixels, max, rms }
 }
 
-const CAMERA: &str = r#"
-[camera]
-eye = [0.3, 1.2, 6.0]
-look_at = [0.0, 0.2, 0.0]
-up = [0.0, 1.0, 0.0]
-fov_y = 40.0
-width = 96
-height = 72
-near = 0.1
-far = 100.0
-"#;
-
 /// Spheres (both tessellations), a floor, and a card seen from behind.
 fn objects_scene(render: &str) -> String {
-    format!(
-        r#"{CAMERA}
-[render]
-{render}
-ambient = [0.1, 0.1, 0.1]
-background = [0.05, 0.1, 0.2]
-
-[[light]]
-kind = "point"
-position = [3.0, 5.0, 4.0]
-color = [0.9, 0.85, 0.8]
-attenuation = [1.0, 0.05, 0.01]
-
-[[light]]
-kind = "directional"
-direction = [-0.3, -1.0, -0.4]
-color = [0.3, 0.3, 0.35]
-
-[[light]]
-kind = "spot"
-position = [-2.0, 4.0, 2.0]
-direction = [0.4, -1.0, -0.3]
-cutoff = 35.0
-exponent = 6.0
-color = [0.8, 0.6, 0.4]
-
-[[material]]
-name = "shiny"
-ka = [0.2, 0.1, 0.1]
-kd = [0.6, 0.2, 0.2]
-ks = [0.6, 0.6, 0.6]
-shininess = 40.0
-
-[[material]]
-name = "matte"
-ka = [0.1, 0.2, 0.1]
-kd = [0.3, 0.6, 0.3]
-ks = [0.2, 0.2, 0.2]
-shininess = 8.0
-emission = [0.02, 0.0, 0.03]
-
-[[object]]
-shape = "sphere"
-center = [-1.0, 0.6, 0.0]
-radius = 0.7
-tessellation = {{ kind = "ico", subdivisions = 2 }}
-material = "shiny"
-
-[[object]]
-shape = "sphere"
-center = [0.9, 0.5, 0.4]
-radius = 0.55
-tessellation = {{ kind = "uv", stacks = 8, slices = 14 }}
-material = "matte"
-
-[[object]]
-shape = "plane"
-center = [0.0, -0.1, 0.0]
-normal = [0.0, 1.0, 0.0]
-size = [5.0, 4.0]
-material = "matte"
-
-[[object]]
-shape = "plane"
-center = [0.2, 1.2, -1.2]
-normal = [0.3, -0.2, -1.0]
-size = [1.5, 1.0]
-material = "shiny"
-"#
-    )
+    SceneText::new()
+        .camera([0.3, 1.2, 6.0], [0.0, 0.2, 0.0], 40.0, 96, 72)
+        .render(render)
+        .render("ambient = [0.1, 0.1, 0.1]")
+        .render("background = [0.05, 0.1, 0.2]")
+        .light(
+            point([3.0, 5.0, 4.0])
+                .color([0.9, 0.85, 0.8])
+                .attenuation([1.0, 0.05, 0.01]),
+        )
+        .light(directional([-0.3, -1.0, -0.4]).color([0.3, 0.3, 0.35]))
+        .light(
+            spot([-2.0, 4.0, 2.0], [0.4, -1.0, -0.3], 35.0)
+                .exponent(6.0)
+                .color([0.8, 0.6, 0.4]),
+        )
+        .material(
+            material("shiny")
+                .ka([0.2, 0.1, 0.1])
+                .kd([0.6, 0.2, 0.2])
+                .ks([0.6, 0.6, 0.6])
+                .shininess(40.0),
+        )
+        .material(
+            material("matte")
+                .ka([0.1, 0.2, 0.1])
+                .kd([0.3, 0.6, 0.3])
+                .ks([0.2, 0.2, 0.2])
+                .shininess(8.0)
+                .emission([0.02, 0.0, 0.03]),
+        )
+        .object(
+            sphere()
+                .center([-1.0, 0.6, 0.0])
+                .radius(0.7)
+                .ico(2)
+                .material("shiny"),
+        )
+        .object(
+            sphere()
+                .center([0.9, 0.5, 0.4])
+                .radius(0.55)
+                .uv(8, 14)
+                .material("matte"),
+        )
+        .object(
+            plane()
+                .center([0.0, -0.1, 0.0])
+                .normal([0.0, 1.0, 0.0])
+                .size([5.0, 4.0])
+                .material("matte"),
+        )
+        .object(
+            plane()
+                .center([0.2, 1.2, -1.2])
+                .normal([0.3, -0.2, -1.0])
+                .size([1.5, 1.0])
+                .material("shiny"),
+        )
+        .build()
 }
 
 #[test]
@@ -348,27 +330,11 @@ fn grid_obj(n: usize, lo: f64, hi: f64, jitter: impl Fn(usize, usize) -> [f64; 2
 }
 
 fn grid_scene(eye: [f64; 3]) -> String {
-    format!(
-        r#"
-[camera]
-eye = {eye:?}
-look_at = [0.0, 0.0, 0.0]
-up = [0.0, 1.0, 0.0]
-fov_y = 90.0
-width = 64
-height = 64
-near = 0.1
-far = 100.0
-
-[[light]]
-kind = "directional"
-direction = [0.0, 0.0, -1.0]
-color = [1.0, 1.0, 1.0]
-
-[[object]]
-mesh = "grid.obj"
-"#
-    )
+    SceneText::new()
+        .camera(eye, [0.0, 0.0, 0.0], 90.0, 64, 64)
+        .light(directional([0.0, 0.0, -1.0]).color([1.0, 1.0, 1.0]))
+        .object(mesh("grid.obj"))
+        .build()
 }
 
 #[test]
@@ -396,7 +362,7 @@ fn a_grid_tiling_the_screen_covers_every_pixel_exactly_once() {
     .into_iter()
     .enumerate()
     {
-        let (s, _dir) = scene_with_meshes(&grid_scene(eye), &[("grid.obj", obj)]);
+        let (s, _dir) = scene_with_meshes(&grid_scene(eye), &[("grid.obj", &obj)]);
         let g = Geometry::build(&s, true);
         let r = Rasterizer::new(&s, &g);
         let counts = r.fragment_counts();
@@ -539,46 +505,29 @@ fn fan_scene() -> (Scene, tempfile::TempDir) {
                vn 0.3 0.2 1\nvn 0.8 -0.6 0.5\nvn 0.5 0.7 0.6\nvn -0.7 0.4 0.6\nvn -0.4 -0.8 0.5\n\
                f 1//1 2//2 3//3\nf 1//1 3//3 4//4\nf 1//1 4//4 5//5\nf 1//1 5//5 2//2\n"
         .to_string();
-    let src = r#"
-[camera]
-eye = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0]
-up = [0.0, 1.0, 0.0]
-fov_y = 40.0
-width = 65
-height = 65
-near = 0.1
-far = 100.0
-
-[render]
-ambient = [0.1, 0.1, 0.1]
-
-[[light]]
-kind = "point"
-position = [2.0, 3.0, 4.0]
-color = [0.9, 0.9, 0.8]
-attenuation = [1.0, 0.0, 0.02]
-
-[[light]]
-kind = "spot"
-position = [-1.0, -2.0, 3.0]
-direction = [0.3, 0.6, -1.0]
-cutoff = 40.0
-exponent = 3.0
-color = [0.4, 0.3, 0.6]
-
-[[material]]
-name = "m"
-ka = [0.2, 0.2, 0.2]
-kd = [0.5, 0.4, 0.3]
-ks = [0.5, 0.5, 0.5]
-shininess = 25.0
-
-[[object]]
-mesh = "fan.obj"
-material = "m"
-"#;
-    scene_with_meshes(src, &[("fan.obj", obj)])
+    let src = SceneText::new()
+        .camera([0.0, 0.0, 5.0], [0.0, 0.0, 0.0], 40.0, 65, 65)
+        .render("ambient = [0.1, 0.1, 0.1]")
+        .light(
+            point([2.0, 3.0, 4.0])
+                .color([0.9, 0.9, 0.8])
+                .attenuation([1.0, 0.0, 0.02]),
+        )
+        .light(
+            spot([-1.0, -2.0, 3.0], [0.3, 0.6, -1.0], 40.0)
+                .exponent(3.0)
+                .color([0.4, 0.3, 0.6]),
+        )
+        .material(
+            material("m")
+                .ka([0.2, 0.2, 0.2])
+                .kd([0.5, 0.4, 0.3])
+                .ks([0.5, 0.5, 0.5])
+                .shininess(25.0),
+        )
+        .object(mesh("fan.obj").material("m"))
+        .build();
+    scene_with_meshes(&src, &[("fan.obj", &obj)])
 }
 
 #[test]
@@ -609,34 +558,22 @@ fn gouraud_reproduces_a_linear_colour_field_perspective_correctly() {
     let obj = "v -3 -1 1\nv 3 -1 1\nv 0 -1 -30\nvn -0.5 1 0.2\nvn 0.6 1 0\nvn 0 1 -0.8\n\
                f 1//1 2//2 3//3\n"
         .to_string();
-    let src = r#"
-[camera]
-eye = [0.0, 0.5, 3.0]
-look_at = [0.0, -0.5, -5.0]
-up = [0.0, 1.0, 0.0]
-fov_y = 60.0
-width = 80
-height = 60
-near = 0.1
-far = 100.0
-
-[[light]]
-kind = "point"
-position = [1.0, 2.0, -4.0]
-color = [1.0, 0.8, 0.6]
-attenuation = [1.0, 0.1, 0.0]
-
-[[material]]
-name = "m"
-kd = [0.7, 0.7, 0.7]
-ks = [0.4, 0.4, 0.4]
-shininess = 10.0
-
-[[object]]
-mesh = "t.obj"
-material = "m"
-"#;
-    let (s, _dir) = scene_with_meshes(src, &[("t.obj", obj)]);
+    let src = SceneText::new()
+        .camera([0.0, 0.5, 3.0], [0.0, -0.5, -5.0], 60.0, 80, 60)
+        .light(
+            point([1.0, 2.0, -4.0])
+                .color([1.0, 0.8, 0.6])
+                .attenuation([1.0, 0.1, 0.0]),
+        )
+        .material(
+            material("m")
+                .kd([0.7, 0.7, 0.7])
+                .ks([0.4, 0.4, 0.4])
+                .shininess(10.0),
+        )
+        .object(mesh("t.obj").material("m"))
+        .build();
+    let (s, _dir) = scene_with_meshes(&src, &[("t.obj", &obj)]);
     let g = Geometry::build(&s, true);
     let film = Rasterizer::new(&s, &g).draw(Mode::Gouraud).0;
     let tri = &g.triangles[0];
@@ -694,48 +631,38 @@ fn screen_weights(v: &[[f64; 2]], p: [f64; 2]) -> [f64; 3] {
 fn triangles_crossing_the_near_and_far_planes_render_without_wrap_around_or_holes() {
     // A floor reaching behind the eye (vertices with w < 0) and past the
     // far plane, and a card crossing the near plane beside the eye.
-    let src = r#"
-[camera]
-eye = [0.0, 1.0, 0.0]
-look_at = [0.0, 0.6, -4.0]
-up = [0.0, 1.0, 0.0]
-fov_y = 70.0
-width = 90
-height = 60
-near = 0.5
-far = 30.0
-
-[render]
-ambient = [0.2, 0.2, 0.2]
-background = [0.0, 0.0, 1.0]
-
-[[light]]
-kind = "point"
-position = [0.0, 3.0, -3.0]
-color = [1.0, 1.0, 1.0]
-attenuation = [1.0, 0.0, 0.05]
-
-[[material]]
-name = "m"
-kd = [0.6, 0.6, 0.6]
-ks = [0.3, 0.3, 0.3]
-shininess = 12.0
-
-[[object]]
-shape = "plane"
-center = [0.0, 0.0, 0.0]
-normal = [0.0, 1.0, 0.0]
-size = [200.0, 200.0]
-material = "m"
-
-[[object]]
-shape = "plane"
-center = [0.45, 1.0, -0.3]
-normal = [1.0, 0.0, 0.2]
-size = [1.5, 1.0]
-material = "m"
-"#;
-    let s = scene(src);
+    let src = SceneText::new()
+        .camera([0.0, 1.0, 0.0], [0.0, 0.6, -4.0], 70.0, 90, 60)
+        .near_far(0.5, 30.0)
+        .render("ambient = [0.2, 0.2, 0.2]")
+        .render("background = [0.0, 0.0, 1.0]")
+        .light(
+            point([0.0, 3.0, -3.0])
+                .color([1.0, 1.0, 1.0])
+                .attenuation([1.0, 0.0, 0.05]),
+        )
+        .material(
+            material("m")
+                .kd([0.6, 0.6, 0.6])
+                .ks([0.3, 0.3, 0.3])
+                .shininess(12.0),
+        )
+        .object(
+            plane()
+                .center([0.0, 0.0, 0.0])
+                .normal([0.0, 1.0, 0.0])
+                .size([200.0, 200.0])
+                .material("m"),
+        )
+        .object(
+            plane()
+                .center([0.45, 1.0, -0.3])
+                .normal([1.0, 0.0, 0.2])
+                .size([1.5, 1.0])
+                .material("m"),
+        )
+        .build();
+    let s = scene(&src);
     let reference = ray_cast(&s);
     let film = raster(&s, Mode::Phong);
     assert!(Geometry::build(&s, true)
@@ -773,47 +700,33 @@ material = "m"
 
 #[test]
 fn area_lights_use_one_fixed_sample_set_for_every_point() {
-    let src = r#"
-[camera]
-eye = [0.0, 2.0, 4.0]
-look_at = [0.0, 0.0, 0.0]
-up = [0.0, 1.0, 0.0]
-fov_y = 50.0
-width = 40
-height = 30
-near = 0.1
-far = 100.0
-
-[[light]]
-kind = "rect"
-corner = [-1.0, 2.0, -1.0]
-edge_u = [2.0, 0.0, 0.0]
-edge_v = [0.0, 0.0, 2.0]
-color = [1.0, 1.0, 1.0]
-samples = 9
-
-[[light]]
-kind = "disk"
-center = [1.0, 1.5, 1.0]
-normal = [0.0, -1.0, 0.0]
-radius = 0.5
-color = [0.5, 0.4, 0.3]
-samples = 5
-
-[[material]]
-name = "m"
-kd = [0.6, 0.6, 0.6]
-ks = [0.5, 0.5, 0.5]
-shininess = 20.0
-
-[[object]]
-shape = "plane"
-center = [0.0, 0.0, 0.0]
-normal = [0.0, 1.0, 0.0]
-size = [6.0, 6.0]
-material = "m"
-"#;
-    let s = scene(src);
+    let src = SceneText::new()
+        .camera([0.0, 2.0, 4.0], [0.0, 0.0, 0.0], 50.0, 40, 30)
+        .light(
+            rect([-1.0, 2.0, -1.0], [2.0, 0.0, 0.0], [0.0, 0.0, 2.0])
+                .color([1.0, 1.0, 1.0])
+                .samples(9),
+        )
+        .light(
+            disk([1.0, 1.5, 1.0], [0.0, -1.0, 0.0], 0.5)
+                .color([0.5, 0.4, 0.3])
+                .samples(5),
+        )
+        .material(
+            material("m")
+                .kd([0.6, 0.6, 0.6])
+                .ks([0.5, 0.5, 0.5])
+                .shininess(20.0),
+        )
+        .object(
+            plane()
+                .center([0.0, 0.0, 0.0])
+                .normal([0.0, 1.0, 0.0])
+                .size([6.0, 6.0])
+                .material("m"),
+        )
+        .build();
+    let s = scene(&src);
     let g = Geometry::build(&s, true);
     let film = Rasterizer::new(&s, &g).draw(Mode::Phong).0;
     let mut checked = 0;
@@ -874,25 +787,11 @@ fn reused_buffers_give_the_same_frame() {
 
 #[test]
 fn the_raster_command_writes_images_and_one_json_object() {
-    let dir = tempfile::tempdir().expect("temp dir");
-    let scene_path = dir.path().join("s.toml");
-    std::fs::write(&scene_path, objects_scene("model = \"blinn\"")).expect("write scene");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_phongref"))
-        .current_dir(dir.path())
-        .args([
-            "raster", "s.toml", "--mode", "phong", "--repeat", "3", "--json",
-        ])
-        .output()
-        .expect("run phongref");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
-    let obj = v.as_object().expect("an object");
-    let mut keys: Vec<&str> = obj.keys().map(|k| k.as_str()).collect();
-    keys.sort();
+    let dir = temp_folder(&[("s.toml", &objects_scene("model = \"blinn\""))]);
+    let args = [
+        "raster", "s.toml", "--mode", "phong", "--repeat", "3", "--json",
+    ];
+    let (obj, _) = json_run(dir.path(), &args);
     let want = [
         "frame_ms",
         "load_s",
@@ -903,7 +802,7 @@ fn the_raster_command_writes_images_and_one_json_object() {
         "threads",
         "triangles",
     ];
-    assert_eq!(keys, want);
+    assert_eq!(sorted_keys(&obj), want);
     assert_eq!(obj["mode"], "phong");
     assert_eq!(obj["nan_values"].as_u64(), Some(0));
     assert_eq!(obj["saturated_values"].as_u64(), Some(0));
@@ -917,13 +816,9 @@ fn the_raster_command_writes_images_and_one_json_object() {
         vec!["raster", "s.toml", "--mode", "phong", "--threads", "0"],
         vec!["raster", "missing.toml", "--mode", "flat"],
     ] {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_phongref"))
-            .current_dir(dir.path())
-            .args(&args)
-            .output()
-            .expect("run phongref");
+        let out = phongref_in(dir.path(), &args);
         assert_eq!(out.status.code(), Some(2), "{args:?}");
-        assert!(String::from_utf8_lossy(&out.stderr).contains("error"));
+        assert!(stderr(&out).contains("error"));
     }
 }
 
@@ -932,24 +827,12 @@ fn a_vertex_beyond_f64_after_transform_is_refused_before_drawing() {
     // Finite in the file, infinite once scaled: the scene loader refuses it
     // (geometry must lie within +-1e15), so no renderer ever sees it.
     let obj = "v -0.1 -0.1 0\nv 0.1 -0.1 0\nv 0 0.1 0\nv 1e308 1e308 0\nf 1 2 3\nf 2 4 3\n";
-    let src = r#"
-[camera]
-eye = [0.0, 0.0, 4.0]
-look_at = [0.0, 0.0, 0.0]
-up = [0.0, 1.0, 0.0]
-fov_y = 40.0
-width = 32
-height = 32
-near = 0.1
-far = 100.0
-
-[[object]]
-mesh = "t.obj"
-scale = 10.0
-"#;
-    let dir = tempfile::tempdir().expect("temp dir");
-    std::fs::write(dir.path().join("t.obj"), obj).expect("write mesh");
-    let e = Scene::from_source(&dir.path().join("x.toml"), src)
+    let src = SceneText::new()
+        .camera([0.0, 0.0, 4.0], [0.0, 0.0, 0.0], 40.0, 32, 32)
+        .object(mesh("t.obj").scale(10.0))
+        .build();
+    let dir = temp_folder(&[("t.obj", obj)]);
+    let e = Scene::from_source(&dir.path().join("x.toml"), &src)
         .unwrap_err()
         .to_string();
     assert!(
@@ -962,23 +845,8 @@ scale = 10.0
 /// render and its NaN and saturation counts.
 #[test]
 fn render_json_has_the_documented_keys() {
-    let dir = tempfile::tempdir().expect("temp dir");
-    let scene_path = dir.path().join("s.toml");
-    std::fs::write(&scene_path, objects_scene("model = \"blinn\"")).expect("write scene");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_phongref"))
-        .current_dir(dir.path())
-        .args(["render", "s.toml", "--json"])
-        .output()
-        .expect("run phongref");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
-    let obj = v.as_object().expect("an object");
-    let mut keys: Vec<&str> = obj.keys().map(|k| k.as_str()).collect();
-    keys.sort();
+    let dir = temp_folder(&[("s.toml", &objects_scene("model = \"blinn\""))]);
+    let (obj, out) = json_run(dir.path(), &["render", "s.toml", "--json"]);
     let want = [
         "build_s",
         "load_s",
@@ -990,14 +858,11 @@ fn render_json_has_the_documented_keys() {
         "shadow_rays",
         "threads",
     ];
-    assert_eq!(keys, want);
+    assert_eq!(sorted_keys(&obj), want);
     let film = Film::read_exr(&dir.path().join("out/s.exr")).expect("the EXR");
     let pixels = (film.width * film.height) as u64;
     assert_eq!(obj["primary_rays"].as_u64(), Some(pixels));
     assert_eq!(obj["nan_values"].as_u64(), Some(0));
     assert_eq!(obj["saturated_values"].as_u64(), Some(0));
-    assert!(
-        String::from_utf8_lossy(&out.stderr).is_empty(),
-        "no warning"
-    );
+    assert!(stderr(&out).is_empty(), "no warning");
 }

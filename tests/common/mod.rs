@@ -1,10 +1,12 @@
-//! Helpers shared by the integration tests: rendering scene text, an
+//! Helpers shared by the integration tests and the benches: scene text
+//! written by a builder, rendering it, running the command line, an
 //! independent camera, and the generated OBJ/MTL of `reference/meshes`.
 #![allow(dead_code, clippy::too_many_arguments)]
 
 pub mod independent;
 
 use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
 
 use glam::DVec3;
 use phongref::film::Film;
@@ -15,6 +17,17 @@ use phongref::scene::Scene;
 /// The repository's `reference/` folder.
 pub fn reference_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("reference")
+}
+
+/// The reference scenes (`reference/*.toml`), sorted.
+pub fn reference_scenes() -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(reference_dir())
+        .expect("reference/ is readable")
+        .map(|e| e.expect("a folder entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    v.sort();
+    v
 }
 
 /// Parses scene TOML as if it were the file `dir/name`.
@@ -167,4 +180,403 @@ Kd 0.1 0.1 0.8
 Ke 0.0 0.0 0.1
 ";
     (obj.to_string(), mtl.to_string())
+}
+
+// ---- scene text ----
+
+/// A value as TOML writes it: numbers in Rust's shortest round-trip form
+/// (`{:?}`, so the file holds exactly the given f64), strings quoted.
+pub trait TomlValue {
+    fn toml(&self) -> String;
+}
+
+impl TomlValue for f64 {
+    fn toml(&self) -> String {
+        format!("{self:?}")
+    }
+}
+
+impl TomlValue for u32 {
+    fn toml(&self) -> String {
+        self.to_string()
+    }
+}
+
+impl<const N: usize> TomlValue for [f64; N] {
+    fn toml(&self) -> String {
+        format!("{self:?}")
+    }
+}
+
+impl TomlValue for &str {
+    fn toml(&self) -> String {
+        format!("{self:?}")
+    }
+}
+
+/// Scene TOML, section by section, in the order the calls give: a blank
+/// line before each section header, so that
+///
+/// ```text
+/// SceneText::new()
+///     .camera([0.0, 0.0, 5.0], [0.0; 3], 40.0, 32, 32)
+///     .render("ambient = [0.1, 0.1, 0.1]")
+///     .light(point([1.0, 1.0, 1.0]).color([0.9, 0.9, 0.8]))
+///     .material(material("m").kd([0.5, 0.5, 0.5]))
+///     .object(sphere().material("m"))
+///     .build()
+/// ```
+///
+/// writes `\n[camera]\neye = [0.0, 0.0, 5.0]\n...`, one key a line, each
+/// table's keys in the order given. The camera's up is +y, near 0.1 and
+/// far 100 unless [`SceneText::up`] or [`SceneText::near_far`] says
+/// otherwise; `[render]` is written where the first `render` line is given.
+#[derive(Clone, Debug, Default)]
+pub struct SceneText {
+    sections: Vec<Table>,
+}
+
+impl SceneText {
+    pub fn new() -> SceneText {
+        SceneText::default()
+    }
+
+    /// `[camera]`: looking from `eye` at `look_at`, a vertical field of
+    /// view of `fov_y` degrees, `width` x `height` pixels.
+    pub fn camera(
+        self,
+        eye: [f64; 3],
+        look_at: [f64; 3],
+        fov_y: f64,
+        width: u32,
+        height: u32,
+    ) -> SceneText {
+        let camera = Table::new("[camera]")
+            .set("eye", eye)
+            .set("look_at", look_at)
+            .set("up", [0.0, 1.0, 0.0])
+            .set("fov_y", fov_y)
+            .set("width", width)
+            .set("height", height)
+            .set("near", 0.1)
+            .set("far", 100.0);
+        self.add(camera)
+    }
+
+    /// The camera's up vector (after [`SceneText::camera`]).
+    pub fn up(self, up: [f64; 3]) -> SceneText {
+        self.edit_camera("up", up.toml())
+    }
+
+    /// The camera's near and far planes (after [`SceneText::camera`]).
+    pub fn near_far(self, near: f64, far: f64) -> SceneText {
+        self.edit_camera("near", near.toml())
+            .edit_camera("far", far.toml())
+    }
+
+    /// A line (or lines) of `[render]`, such as `ambient = [0.1, 0.1, 0.1]`.
+    pub fn render(mut self, lines: &str) -> SceneText {
+        match self.sections.iter_mut().find(|t| t.header == "[render]") {
+            Some(render) => render.lines.push(lines.to_string()),
+            None => self.sections.push(Table::new("[render]").line(lines)),
+        }
+        self
+    }
+
+    /// A `[[light]]`: [`point`], [`directional`], [`spot`], [`rect`],
+    /// [`disk`] or [`sphere_light`].
+    pub fn light(self, light: Table) -> SceneText {
+        assert_eq!(light.header, "[[light]]", "not a light: {light:?}");
+        self.add(light)
+    }
+
+    /// A `[[material]]` (see [`material`]).
+    pub fn material(self, material: Table) -> SceneText {
+        assert_eq!(
+            material.header, "[[material]]",
+            "not a material: {material:?}"
+        );
+        self.add(material)
+    }
+
+    /// An `[[object]]`: [`sphere`], [`plane`] or [`mesh`].
+    pub fn object(self, object: Table) -> SceneText {
+        assert_eq!(object.header, "[[object]]", "not an object: {object:?}");
+        self.add(object)
+    }
+
+    /// The TOML text.
+    pub fn build(&self) -> String {
+        self.sections
+            .iter()
+            .map(|table| format!("\n{table}\n"))
+            .collect()
+    }
+
+    fn add(mut self, table: Table) -> SceneText {
+        self.sections.push(table);
+        self
+    }
+
+    fn edit_camera(mut self, key: &str, value: String) -> SceneText {
+        let camera = self
+            .sections
+            .iter_mut()
+            .find(|t| t.header == "[camera]")
+            .expect("camera() comes first");
+        let prefix = format!("{key} = ");
+        let line = camera
+            .lines
+            .iter_mut()
+            .find(|l| l.starts_with(&prefix))
+            .expect("a camera key");
+        *line = format!("{prefix}{value}");
+        self
+    }
+}
+
+/// One table of scene TOML (a light, a material, an object), its keys in
+/// the order given.
+#[derive(Clone, Debug)]
+pub struct Table {
+    header: &'static str,
+    lines: Vec<String>,
+}
+
+/// The table's TOML: its header, then a line a key.
+impl std::fmt::Display for Table {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        write!(f, "{}", self.header)?;
+        for line in &self.lines {
+            write!(f, "\n{line}")?;
+        }
+        Ok(())
+    }
+}
+
+impl Table {
+    fn new(header: &'static str) -> Table {
+        Table {
+            header,
+            lines: Vec::new(),
+        }
+    }
+
+    /// `key = value`.
+    pub fn set(self, key: &str, value: impl TomlValue) -> Table {
+        let line = format!("{key} = {}", value.toml());
+        self.line(&line)
+    }
+
+    /// A line of TOML as it stands.
+    pub fn line(mut self, line: &str) -> Table {
+        self.lines.push(line.to_string());
+        self
+    }
+
+    // Lights.
+    pub fn color(self, c: [f64; 3]) -> Table {
+        self.set("color", c)
+    }
+    pub fn attenuation(self, k: [f64; 3]) -> Table {
+        self.set("attenuation", k)
+    }
+    pub fn exponent(self, e: f64) -> Table {
+        self.set("exponent", e)
+    }
+    pub fn samples(self, n: u32) -> Table {
+        self.set("samples", n)
+    }
+
+    // Materials.
+    pub fn ka(self, k: [f64; 3]) -> Table {
+        self.set("ka", k)
+    }
+    pub fn kd(self, k: [f64; 3]) -> Table {
+        self.set("kd", k)
+    }
+    pub fn ks(self, k: [f64; 3]) -> Table {
+        self.set("ks", k)
+    }
+    pub fn shininess(self, n: f64) -> Table {
+        self.set("shininess", n)
+    }
+    pub fn emission(self, e: [f64; 3]) -> Table {
+        self.set("emission", e)
+    }
+
+    // Objects.
+    pub fn center(self, c: [f64; 3]) -> Table {
+        self.set("center", c)
+    }
+    pub fn radius(self, r: f64) -> Table {
+        self.set("radius", r)
+    }
+    pub fn normal(self, n: [f64; 3]) -> Table {
+        self.set("normal", n)
+    }
+    pub fn size(self, s: [f64; 2]) -> Table {
+        self.set("size", s)
+    }
+    /// `tessellation = { kind = "uv", stacks = .., slices = .. }`.
+    pub fn uv(self, stacks: u32, slices: u32) -> Table {
+        self.line(&format!(
+            "tessellation = {{ kind = \"uv\", stacks = {stacks}, slices = {slices} }}"
+        ))
+    }
+    /// `tessellation = { kind = "ico", subdivisions = .. }`.
+    pub fn ico(self, subdivisions: u32) -> Table {
+        self.line(&format!(
+            "tessellation = {{ kind = \"ico\", subdivisions = {subdivisions} }}"
+        ))
+    }
+    /// The object's material, by name.
+    pub fn material(self, name: &str) -> Table {
+        self.set("material", name)
+    }
+    pub fn translate(self, t: [f64; 3]) -> Table {
+        self.set("translate", t)
+    }
+    pub fn rotate(self, degrees: [f64; 3]) -> Table {
+        self.set("rotate", degrees)
+    }
+    /// A uniform scale (`scale = 2.0`; [`Table::set`] writes a per-axis one).
+    pub fn scale(self, s: f64) -> Table {
+        self.set("scale", s)
+    }
+}
+
+/// `kind = "point"` at `position`.
+pub fn point(position: [f64; 3]) -> Table {
+    Table::new("[[light]]")
+        .set("kind", "point")
+        .set("position", position)
+}
+
+/// `kind = "directional"` shining along `direction`.
+pub fn directional(direction: [f64; 3]) -> Table {
+    Table::new("[[light]]")
+        .set("kind", "directional")
+        .set("direction", direction)
+}
+
+/// `kind = "spot"` at `position`, its axis `direction`, `cutoff` degrees.
+pub fn spot(position: [f64; 3], direction: [f64; 3], cutoff: f64) -> Table {
+    Table::new("[[light]]")
+        .set("kind", "spot")
+        .set("position", position)
+        .set("direction", direction)
+        .set("cutoff", cutoff)
+}
+
+/// `kind = "rect"`: the parallelogram `corner + s edge_u + t edge_v`.
+pub fn rect(corner: [f64; 3], edge_u: [f64; 3], edge_v: [f64; 3]) -> Table {
+    Table::new("[[light]]")
+        .set("kind", "rect")
+        .set("corner", corner)
+        .set("edge_u", edge_u)
+        .set("edge_v", edge_v)
+}
+
+/// `kind = "disk"`.
+pub fn disk(center: [f64; 3], normal: [f64; 3], radius: f64) -> Table {
+    Table::new("[[light]]")
+        .set("kind", "disk")
+        .set("center", center)
+        .set("normal", normal)
+        .set("radius", radius)
+}
+
+/// `kind = "sphere"` (a light; [`sphere`] is the object).
+pub fn sphere_light(center: [f64; 3], radius: f64) -> Table {
+    Table::new("[[light]]")
+        .set("kind", "sphere")
+        .set("center", center)
+        .set("radius", radius)
+}
+
+/// A `[[material]]` named `name`.
+pub fn material(name: &str) -> Table {
+    Table::new("[[material]]").set("name", name)
+}
+
+/// `shape = "sphere"` (centre and radius from the keys that follow, or
+/// the defaults).
+pub fn sphere() -> Table {
+    Table::new("[[object]]").set("shape", "sphere")
+}
+
+/// `shape = "plane"`.
+pub fn plane() -> Table {
+    Table::new("[[object]]").set("shape", "plane")
+}
+
+/// `mesh = "path"`: an OBJ file, relative to the scene file's folder.
+pub fn mesh(path: &str) -> Table {
+    Table::new("[[object]]").set("mesh", path)
+}
+
+/// A fresh temporary folder holding `files`: `(name, text)`.
+pub fn temp_folder(files: &[(&str, &str)]) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().expect("temp dir");
+    for (name, text) in files {
+        std::fs::write(dir.path().join(name), text).expect("write a file");
+    }
+    dir
+}
+
+// ---- the command line ----
+
+/// Runs the phongref binary with `args`.
+pub fn phongref(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_phongref"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+/// Runs the phongref binary with `args` in the folder `dir`.
+pub fn phongref_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_phongref"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+pub fn stdout(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+pub fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// Asserts the run exited 0, showing its stderr if not.
+pub fn assert_success(out: &Output) {
+    assert!(out.status.success(), "{}", stderr(out));
+}
+
+/// The one JSON object on stdout.
+pub fn json_object(out: &Output) -> serde_json::Map<String, serde_json::Value> {
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    match v {
+        serde_json::Value::Object(obj) => obj,
+        other => panic!("not an object: {other}"),
+    }
+}
+
+/// Runs the phongref binary with `args` in `dir`, asserts it succeeded,
+/// and returns the one JSON object it printed, with the run.
+pub fn json_run(dir: &Path, args: &[&str]) -> (serde_json::Map<String, serde_json::Value>, Output) {
+    let out = phongref_in(dir, args);
+    assert_success(&out);
+    (json_object(&out), out)
+}
+
+/// An object's keys, sorted.
+pub fn sorted_keys(obj: &serde_json::Map<String, serde_json::Value>) -> Vec<&str> {
+    let mut keys: Vec<&str> = obj.keys().map(|k| k.as_str()).collect();
+    keys.sort();
+    keys
 }
