@@ -3,43 +3,27 @@
 
 mod common;
 
+use common::{disk, material, plane, point, rect, sphere_light, SceneText, Table};
+
 use approx::assert_relative_eq;
 use phongref::film::Film;
 use phongref::raycast::RenderOptions;
 
-/// Looking straight down at a diffuse floor (y = 0) from y = 5; 33 x 33 so
-/// that pixel (16, 16) looks exactly at the origin.
-fn top_down(lights: &str, extra: &str) -> String {
-    format!(
-        r#"
-[camera]
-eye = [0.0, 5.0, 0.0]
-look_at = [0.0, 0.0, 0.0]
-up = [0.0, 0.0, -1.0]
-fov_y = 60.0
-width = 33
-height = 33
-near = 0.1
-far = 100.0
+/// Looking straight down at a diffuse floor (y = 0) from y = `height`
+/// with a field of view of `fov_y`; 33 x 33 so that pixel (16, 16) looks
+/// exactly at the origin.
+fn looking_down(height: f64, fov_y: f64) -> SceneText {
+    SceneText::new()
+        .camera([0.0, height, 0.0], [0.0, 0.0, 0.0], fov_y, 33, 33)
+        .up([0.0, 0.0, -1.0])
+        .render("ambient = [0.1, 0.1, 0.1]")
+        .material(material("floor").ka([1.0, 1.0, 1.0]).kd([0.5, 0.5, 0.5]))
+        .object(plane().size([40.0, 40.0]).material("floor"))
+}
 
-[render]
-ambient = [0.1, 0.1, 0.1]
-
-[[material]]
-name = "floor"
-ka = [1.0, 1.0, 1.0]
-kd = [0.5, 0.5, 0.5]
-
-[[object]]
-shape = "plane"
-size = [40.0, 40.0]
-material = "floor"
-
-{extra}
-
-{lights}
-"#
-    )
+/// The floor from y = 5, fov 60, lit by `light`.
+fn top_down(light: Table) -> String {
+    looking_down(5.0, 60.0).light(light).build()
 }
 
 fn render_with(src: &str, light_samples: Option<u32>, spp: Option<u32>) -> Film {
@@ -62,16 +46,9 @@ fn render_with(src: &str, light_samples: Option<u32>, spp: Option<u32>) -> Film 
 fn disk_light_converges_to_the_closed_form_irradiance() {
     let (h, r) = (2.0f64, 1.5f64);
     let src = top_down(
-        &format!(
-            r#"[[light]]
-kind = "disk"
-center = [0.0, {h}, 0.0]
-normal = [0.0, -1.0, 0.0]
-radius = {r}
-color = [1.0, 1.0, 1.0]
-attenuation = [0.0, 0.0, 1.0]"#
-        ),
-        "",
+        disk([0.0, h, 0.0], [0.0, -1.0, 0.0], r)
+            .color([1.0, 1.0, 1.0])
+            .attenuation([0.0, 0.0, 1.0]),
     );
     let exact = 0.1 + 0.5 * (2.0 / (r * r)) * (1.0 - h / (h * h + r * r).sqrt());
     let stated = [1.6e-2, 1.9e-3, 2.9e-3, 9.5e-5, 2.9e-4, 3.5e-5];
@@ -95,61 +72,47 @@ attenuation = [0.0, 0.0, 1.0]"#
 /// the relative variation of 1/d^2 and N.L over the square: 1e-4 here.
 #[test]
 fn small_far_rect_light_matches_a_point_light() {
-    let rect = r#"[[light]]
-kind = "rect"
-corner = [1.995, 10.0, -0.005]
-edge_u = [0.01, 0.0, 0.0]
-edge_v = [0.0, 0.0, 0.01]
-color = [50.0, 50.0, 50.0]
-attenuation = [0.0, 0.0, 1.0]
-samples = 16"#;
-    let point = r#"[[light]]
-kind = "point"
-position = [2.0, 10.0, 0.0]
-color = [50.0, 50.0, 50.0]
-attenuation = [0.0, 0.0, 1.0]"#;
-    let a = common::render(&top_down(rect, ""));
-    let b = common::render(&top_down(point, ""));
+    let rect = rect([1.995, 10.0, -0.005], [0.01, 0.0, 0.0], [0.0, 0.0, 0.01])
+        .color([50.0, 50.0, 50.0])
+        .attenuation([0.0, 0.0, 1.0])
+        .samples(16);
+    let point = point([2.0, 10.0, 0.0])
+        .color([50.0, 50.0, 50.0])
+        .attenuation([0.0, 0.0, 1.0]);
+    let a = common::render(&top_down(rect));
+    let b = common::render(&top_down(point));
     for (x, y) in a.rgb.iter().zip(&b.rgb) {
         assert_relative_eq!(x, y, max_relative = 1e-4);
     }
 }
 
 /// A large occluder (a horizontal plane covering x < 0 at y = 1) under a
-/// rect light spanning x in [-1, 1] at y = 3.
-fn penumbra_scene() -> String {
-    top_down(
-        r#"[[light]]
-kind = "rect"
-corner = [-1.0, 3.0, -1.0]
-edge_u = [2.0, 0.0, 0.0]
-edge_v = [0.0, 0.0, 2.0]
-color = [1.0, 1.0, 1.0]"#,
-        r#"[[material]]
-name = "blocker"
-kd = [0.0, 0.0, 0.0]
-
-[[object]]
-shape = "plane"
-center = [-10.0, 1.0, 0.0]
-normal = [0.0, -1.0, 0.0]
-size = [20.0, 20.0]
-material = "blocker""#,
-    )
-}
-
-fn under_the_blocker() -> String {
-    penumbra_scene()
-        .replace("eye = [0.0, 5.0, 0.0]", "eye = [0.0, 0.9, 0.0]")
-        .replace("fov_y = 60.0", "fov_y = 120.0")
+/// rect light spanning x in [-1, 1] at y = 3, seen from under the blocker;
+/// with `shadows = false` when not `shadows`.
+fn under_the_blocker(shadows: bool) -> String {
+    let scene = looking_down(0.9, 120.0)
+        .material(material("blocker").kd([0.0, 0.0, 0.0]))
+        .object(
+            plane()
+                .center([-10.0, 1.0, 0.0])
+                .normal([0.0, -1.0, 0.0])
+                .size([20.0, 20.0])
+                .material("blocker"),
+        )
+        .light(rect([-1.0, 3.0, -1.0], [2.0, 0.0, 0.0], [0.0, 0.0, 2.0]).color([1.0, 1.0, 1.0]));
+    if shadows {
+        scene.build()
+    } else {
+        scene.render("shadows = false").build()
+    }
 }
 
 #[test]
 fn umbra_is_exactly_ambient_and_full_light_has_no_shadow_loss_at_any_sample_count() {
     // The camera sits under the blocker (y = 0.9) and sees the floor for
     // x in +-1.56: umbra for x < -0.5, full light for x > 0.5.
-    let src = under_the_blocker();
-    let no_shadow = src.replace("[render]", "[render]\nshadows = false");
+    let src = under_the_blocker(true);
+    let no_shadow = under_the_blocker(false);
     for n in [4, 16, 64, 256] {
         let film = render_with(&src, Some(n), None);
         let free = render_with(&no_shadow, Some(n), None);
@@ -166,8 +129,8 @@ fn umbra_is_exactly_ambient_and_full_light_has_no_shadow_loss_at_any_sample_coun
 
 #[test]
 fn penumbra_profile_is_monotonic_across_the_edge() {
-    let src = under_the_blocker();
-    let no_shadow = src.replace("[render]", "[render]\nshadows = false");
+    let src = under_the_blocker(true);
+    let no_shadow = under_the_blocker(false);
     let film = render_with(&src, Some(1024), None);
     let free = render_with(&no_shadow, Some(1024), None);
     let vis: Vec<f64> = (0..33)
@@ -191,13 +154,10 @@ fn sphere_light_matches_its_surface_average() {
     // A sphere light far above: its points average to nearly a point light
     // at the centre (symmetric: the 1/d^2 mean over a sphere's surface at
     // distance D from a point is exactly 1/(D^2 - r^2)).
-    let sphere = r#"[[light]]
-kind = "sphere"
-center = [0.0, 4.0, 0.0]
-radius = 1.0
-attenuation = [0.0, 0.0, 1.0]
-samples = 1024"#;
-    let film = common::render(&top_down(sphere, ""));
+    let sphere = sphere_light([0.0, 4.0, 0.0], 1.0)
+        .attenuation([0.0, 0.0, 1.0])
+        .samples(1024);
+    let film = common::render(&top_down(sphere));
     // Points q on the sphere below the horizon of p still count (no emitter
     // cosine, not geometry): the mean of (q - p).n / |q - p|^3 over the
     // sphere is (c - p).n / D^3 (the field of a uniform shell), D = 4.
@@ -209,33 +169,20 @@ samples = 1024"#;
 #[test]
 fn supersampling_gives_coverage_and_box_filtered_colour() {
     // An emissive plane whose edge x = 0.05 crosses the centre pixel.
-    let src = r#"
-[camera]
-eye = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0]
-up = [0.0, 1.0, 0.0]
-fov_y = 30.0
-width = 33
-height = 33
-near = 0.1
-far = 100.0
-
-[render]
-background = [0.0, 0.0, 1.0]
-samples_per_pixel = 16
-
-[[material]]
-name = "glow"
-emission = [1.0, 0.0, 0.0]
-
-[[object]]
-shape = "plane"
-center = [-4.975, 0.0, 0.0]
-normal = [0.0, 0.0, 1.0]
-size = [10.0, 10.0]
-material = "glow"
-"#;
-    let film = common::render(src);
+    let src = SceneText::new()
+        .camera([0.0, 0.0, 5.0], [0.0, 0.0, 0.0], 30.0, 33, 33)
+        .render("background = [0.0, 0.0, 1.0]")
+        .render("samples_per_pixel = 16")
+        .material(material("glow").emission([1.0, 0.0, 0.0]))
+        .object(
+            plane()
+                .center([-4.975, 0.0, 0.0])
+                .normal([0.0, 0.0, 1.0])
+                .size([10.0, 10.0])
+                .material("glow"),
+        )
+        .build();
+    let film = common::render(&src);
     let a = film.coverage(16, 16);
     assert!(a > 0.0 && a < 1.0, "edge pixel coverage {a}");
     assert_eq!(

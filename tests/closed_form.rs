@@ -3,7 +3,10 @@
 
 mod common;
 
-use common::{assert_rgb, blinn_phong, camera_ray, hit_sphere, render};
+use common::{
+    assert_rgb, blinn_phong, camera_ray, directional, hit_sphere, material, plane, point, render,
+    sphere, spot, SceneText, Table,
+};
 use glam::DVec3;
 
 const SINGLE_SPHERE: &str = include_str!("../reference/single_sphere.toml");
@@ -53,39 +56,38 @@ fn single_sphere_every_pixel_matches_closed_form() {
 /// A plane y = 0 seen from above, with one light; returns the render and
 /// the closed-form colour at pixel (i, j).
 struct PlaneCase {
-    light: &'static str,
+    light: Table,
     model: &'static str,
 }
 
-const PLANE_SCENE: &str = r#"
-[camera]
-eye = [0.0, 4.0, 3.0]
-look_at = [0.0, 0.0, 0.0]
-up = [0.0, 1.0, 0.0]
-fov_y = 60.0
-width = 64
-height = 48
-near = 0.1
-far = 100.0
+/// The plane's material.
+fn plane_material() -> Table {
+    material("m")
+        .ka([0.5, 0.5, 0.5])
+        .kd([0.6, 0.5, 0.4])
+        .ks([0.4, 0.4, 0.4])
+        .shininess(12.0)
+}
 
-[render]
-model = "MODEL"
-ambient = [0.1, 0.2, 0.3]
+/// The plane y = 0 in `material`, seen from `eye` (fov 60, 64 x 48),
+/// shaded with `model`; lit by what the caller adds.
+fn plane_scene(eye: [f64; 3], model: &str, material: Table) -> SceneText {
+    SceneText::new()
+        .camera(eye, [0.0, 0.0, 0.0], 60.0, 64, 48)
+        .render(&format!("model = \"{model}\""))
+        .render("ambient = [0.1, 0.2, 0.3]")
+        .material(material)
+        .object(plane().size([40.0, 40.0]).material("m"))
+}
 
-[[material]]
-name = "m"
-ka = [0.5, 0.5, 0.5]
-kd = [0.6, 0.5, 0.4]
-ks = [0.4, 0.4, 0.4]
-shininess = 12.0
+const ABOVE: [f64; 3] = [0.0, 4.0, 3.0];
 
-[[object]]
-shape = "plane"
-size = [40.0, 40.0]
-material = "m"
-
-LIGHT
-"#;
+/// The lighting equation for the plane's material (as `plane_material`
+/// gives it) under the scene's ambient, written out from the contract.
+fn plane_closed_form(lights: &[(DVec3, [f64; 3])], n: DVec3, v: DVec3, phong: bool) -> [f64; 3] {
+    let (ka, kd, ks, shininess) = ([0.5; 3], [0.6, 0.5, 0.4], [0.4; 3], 12.0);
+    blinn_phong(ka, kd, ks, shininess, [0.1, 0.2, 0.3], lights, n, v, phong)
+}
 
 fn plane_point(i: u32, j: u32) -> (DVec3, DVec3) {
     let eye = DVec3::new(0.0, 4.0, 3.0);
@@ -94,24 +96,14 @@ fn plane_point(i: u32, j: u32) -> (DVec3, DVec3) {
 }
 
 fn check_plane(case: PlaneCase, mut intensity: impl FnMut(DVec3) -> (DVec3, [f64; 3])) {
-    let src = PLANE_SCENE
-        .replace("MODEL", case.model)
-        .replace("LIGHT", case.light);
+    let src = plane_scene(ABOVE, case.model, plane_material())
+        .light(case.light.clone())
+        .build();
     let film = render(&src);
     for (i, j) in [(32, 24), (5, 5), (60, 40), (10, 30), (50, 10), (20, 44)] {
         let (p, v) = plane_point(i, j);
         let (l, li) = intensity(p);
-        let c = blinn_phong(
-            [0.5; 3],
-            [0.6, 0.5, 0.4],
-            [0.4; 3],
-            12.0,
-            [0.1, 0.2, 0.3],
-            &[(l, li)],
-            DVec3::Y,
-            v,
-            case.model == "phong",
-        );
+        let c = plane_closed_form(&[(l, li)], DVec3::Y, v, case.model == "phong");
         assert_rgb(
             film.pixel(i, j),
             c,
@@ -124,11 +116,9 @@ fn check_plane(case: PlaneCase, mut intensity: impl FnMut(DVec3) -> (DVec3, [f64
 #[test]
 fn point_light_with_attenuation_both_models() {
     for model in ["blinn", "phong"] {
-        let light = r#"[[light]]
-kind = "point"
-position = [1.0, 2.0, 0.5]
-color = [0.9, 0.8, 0.7]
-attenuation = [0.5, 0.3, 0.2]"#;
+        let light = point([1.0, 2.0, 0.5])
+            .color([0.9, 0.8, 0.7])
+            .attenuation([0.5, 0.3, 0.2]);
         check_plane(PlaneCase { light, model }, |p| {
             let to = DVec3::new(1.0, 2.0, 0.5) - p;
             let d = to.length();
@@ -141,10 +131,7 @@ attenuation = [0.5, 0.3, 0.2]"#;
 #[test]
 fn directional_light_both_models() {
     for model in ["blinn", "phong"] {
-        let light = r#"[[light]]
-kind = "directional"
-direction = [-1.0, -2.0, 0.5]
-color = [0.7, 0.7, 0.9]"#;
+        let light = directional([-1.0, -2.0, 0.5]).color([0.7, 0.7, 0.9]);
         check_plane(PlaneCase { light, model }, |_| {
             (DVec3::new(1.0, 2.0, -0.5).normalize(), [0.7, 0.7, 0.9])
         });
@@ -154,14 +141,10 @@ color = [0.7, 0.7, 0.9]"#;
 #[test]
 fn spot_light_cone_and_falloff_both_models() {
     for model in ["blinn", "phong"] {
-        let light = r#"[[light]]
-kind = "spot"
-position = [0.0, 3.0, 0.0]
-direction = [0.2, -1.0, 0.1]
-cutoff = 30.0
-exponent = 5.0
-color = [1.0, 0.9, 0.8]
-attenuation = [1.0, 0.0, 0.05]"#;
+        let light = spot([0.0, 3.0, 0.0], [0.2, -1.0, 0.1], 30.0)
+            .exponent(5.0)
+            .color([1.0, 0.9, 0.8])
+            .attenuation([1.0, 0.0, 0.05]);
         let mut inside = 0;
         let mut outside = 0;
         check_plane(PlaneCase { light, model }, |p| {
@@ -192,19 +175,10 @@ attenuation = [1.0, 0.0, 0.05]"#;
 /// term (the equation with vis = 1).
 #[test]
 fn shadow_ray_blocks_exactly_the_occluded_light() {
-    let src = PLANE_SCENE.replace("MODEL", "blinn").replace(
-        "LIGHT",
-        r#"[[light]]
-kind = "point"
-position = [0.0, 3.0, 0.0]
-color = [1.0, 1.0, 1.0]
-
-[[object]]
-shape = "sphere"
-center = [0.0, 1.5, 0.0]
-radius = 0.5
-material = "m""#,
-    );
+    let src = plane_scene(ABOVE, "blinn", plane_material())
+        .light(point([0.0, 3.0, 0.0]).color([1.0, 1.0, 1.0]))
+        .object(sphere().center([0.0, 1.5, 0.0]).radius(0.5).material("m"))
+        .build();
     let film = render(&src);
     let eye = DVec3::new(0.0, 4.0, 3.0);
     let mut shadowed = 0;
@@ -229,17 +203,7 @@ material = "m""#,
                 continue;
             }
             let lights = if blocked { vec![] } else { vec![(l, [1.0; 3])] };
-            let c = blinn_phong(
-                [0.5; 3],
-                [0.6, 0.5, 0.4],
-                [0.4; 3],
-                12.0,
-                [0.1, 0.2, 0.3],
-                &lights,
-                DVec3::Y,
-                v,
-                false,
-            );
+            let c = plane_closed_form(&lights, DVec3::Y, v, false);
             assert_rgb(
                 film.pixel(i, j),
                 c,
@@ -264,38 +228,20 @@ material = "m""#,
 /// the negated normal with two_sided (and the given one without).
 #[test]
 fn emission_and_two_sided_back_faces() {
-    let base = PLANE_SCENE
-        .replace("eye = [0.0, 4.0, 3.0]", "eye = [0.0, -4.0, 3.0]")
-        .replace("MODEL", "blinn")
-        .replace(
-            "shininess = 12.0",
-            "shininess = 12.0\nemission = [0.01, 0.02, 0.03]",
-        )
-        .replace(
-            "LIGHT",
-            r#"[[light]]
-kind = "directional"
-direction = [0.0, 1.0, 0.0]
-color = [1.0, 1.0, 1.0]"#,
-        );
+    let glowing = plane_material().emission([0.01, 0.02, 0.03]);
+    let base = plane_scene([0.0, -4.0, 3.0], "blinn", glowing)
+        .light(directional([0.0, 1.0, 0.0]).color([1.0, 1.0, 1.0]));
     let eye = DVec3::new(0.0, -4.0, 3.0);
     let d = camera_ray(eye, DVec3::ZERO, DVec3::Y, 60.0, 64, 48, 32, 24);
     let v = -d;
     for two_sided in [true, false] {
-        let src = base.replace("[render]", &format!("[render]\ntwo_sided = {two_sided}"));
+        let src = base
+            .clone()
+            .render(&format!("two_sided = {two_sided}"))
+            .build();
         let film = render(&src);
         let n = if two_sided { -DVec3::Y } else { DVec3::Y };
-        let mut c = blinn_phong(
-            [0.5; 3],
-            [0.6, 0.5, 0.4],
-            [0.4; 3],
-            12.0,
-            [0.1, 0.2, 0.3],
-            &[(-DVec3::Y, [1.0; 3])],
-            n,
-            v,
-            false,
-        );
+        let mut c = plane_closed_form(&[(-DVec3::Y, [1.0; 3])], n, v, false);
         for (k, e) in [0.01, 0.02, 0.03].iter().enumerate() {
             c[k] += e;
         }

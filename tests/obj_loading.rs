@@ -3,38 +3,25 @@
 
 mod common;
 
+use common::{material, mesh, plane, sphere, SceneText, Table};
+
 use approx::assert_abs_diff_eq;
 use glam::DVec3;
 use phongref::geometry::Geometry;
 use phongref::scene::{Scene, Shape};
 
-fn scene_with(dir: &std::path::Path, object: &str) -> Scene {
-    let src = format!(
-        r#"
-[camera]
-eye = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0]
-up = [0.0, 1.0, 0.0]
-fov_y = 40.0
-width = 32
-height = 32
-near = 0.1
-far = 100.0
-
-[[material]]
-name = "override"
-kd = [0.1, 0.2, 0.3]
-
-[[object]]
-{object}
-"#
-    );
+fn scene_with(dir: &std::path::Path, object: Table) -> Scene {
+    let src = SceneText::new()
+        .camera([0.0, 0.0, 5.0], [0.0, 0.0, 0.0], 40.0, 32, 32)
+        .material(material("override").kd([0.1, 0.2, 0.3]))
+        .object(object)
+        .build();
     Scene::from_source(&dir.join("s.toml"), &src).unwrap()
 }
 
 #[test]
 fn mtl_materials_and_default_for_faces_before_usemtl() {
-    let scene = scene_with(&common::reference_dir(), r#"mesh = "meshes/two_tone.obj""#);
+    let scene = scene_with(&common::reference_dir(), mesh("meshes/two_tone.obj"));
     let g = Geometry::build(&scene, false);
     assert_eq!(g.triangles.len(), 12, "6 quads fan-triangulated");
     let name = |t: &phongref::geometry::Triangle| scene.material_names[t.material as usize].clone();
@@ -69,7 +56,7 @@ fn mtl_materials_and_default_for_faces_before_usemtl() {
 fn object_material_overrides_the_mtl() {
     let scene = scene_with(
         &common::reference_dir(),
-        "mesh = \"meshes/two_tone.obj\"\nmaterial = \"override\"",
+        mesh("meshes/two_tone.obj").material("override"),
     );
     let g = Geometry::build(&scene, false);
     assert!(g
@@ -80,27 +67,26 @@ fn object_material_overrides_the_mtl() {
 
 #[test]
 fn given_vn_are_used_and_missing_ones_computed_area_weighted() {
-    let dir = tempfile::tempdir().unwrap();
     // Two triangles sharing an edge; areas 1/2 and 1 (second one scaled).
     let base = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 2\n";
-    std::fs::write(
-        dir.path().join("given.obj"),
-        format!("{base}vn 0 0 3\nf 1//1 2//1 3//1\nf 1//1 4//1 2//1\n"),
-    )
-    .unwrap();
-    std::fs::write(
-        dir.path().join("partial.obj"),
-        format!("{base}vn 0 0 3\nf 1//1 2//1 3//1\nf 1 4 2\n"),
-    )
-    .unwrap();
-    let g = Geometry::build(&scene_with(dir.path(), "mesh = \"given.obj\""), false);
+    let dir = common::temp_folder(&[
+        (
+            "given.obj",
+            &format!("{base}vn 0 0 3\nf 1//1 2//1 3//1\nf 1//1 4//1 2//1\n"),
+        ),
+        (
+            "partial.obj",
+            &format!("{base}vn 0 0 3\nf 1//1 2//1 3//1\nf 1 4 2\n"),
+        ),
+    ]);
+    let g = Geometry::build(&scene_with(dir.path(), mesh("given.obj")), false);
     assert_eq!(
         g.triangles[1].n,
         [DVec3::new(0.0, 0.0, 3.0); 3],
         "vn used as given, not normalised"
     );
     // One corner lacks vn: the whole mesh uses computed normals.
-    let g = Geometry::build(&scene_with(dir.path(), "mesh = \"partial.obj\""), false);
+    let g = Geometry::build(&scene_with(dir.path(), mesh("partial.obj")), false);
     let t0 = (DVec3::X).cross(DVec3::Y); // (v1-v0)x(v2-v0) of face 1 = (0,0,1)
     let t1 = (DVec3::new(0.0, 0.0, 2.0)).cross(DVec3::X); // face 2 = (0,2,0)
     assert_eq!(
@@ -114,15 +100,16 @@ fn given_vn_are_used_and_missing_ones_computed_area_weighted() {
 
 #[test]
 fn transform_is_t_plus_rz_ry_rx_s_with_inverse_transpose_normals() {
-    let dir = tempfile::tempdir().unwrap();
-    std::fs::write(
-        dir.path().join("t.obj"),
+    let dir = common::temp_folder(&[(
+        "t.obj",
         "v 1 0 0\nv 0 1 0\nv 0 0 1\nvn 1 1 0\nf 1//1 2//1 3//1\n",
-    )
-    .unwrap();
+    )]);
     let scene = scene_with(
         dir.path(),
-        "mesh = \"t.obj\"\ntranslate = [1.0, 2.0, 3.0]\nrotate = [90.0, 90.0, 0.0]\nscale = [2.0, 1.0, 1.0]",
+        mesh("t.obj")
+            .translate([1.0, 2.0, 3.0])
+            .rotate([90.0, 90.0, 0.0])
+            .set("scale", [2.0, 1.0, 1.0]),
     );
     let g = Geometry::build(&scene, false);
     // By hand: S (x2 on x), then Rx 90 (y -> z, z -> -y), then Ry 90 (z -> x, x -> -z), then T.
@@ -157,7 +144,11 @@ fn transform_is_t_plus_rz_ry_rx_s_with_inverse_transpose_normals() {
 fn analytic_shapes_are_resolved_with_the_transform() {
     let scene = scene_with(
         &common::reference_dir(),
-        "shape = \"sphere\"\ncenter = [1.0, 0.0, 0.0]\nradius = 0.5\nscale = 2.0\ntranslate = [0.0, 1.0, 0.0]",
+        sphere()
+            .center([1.0, 0.0, 0.0])
+            .radius(0.5)
+            .scale(2.0)
+            .translate([0.0, 1.0, 0.0]),
     );
     assert!(matches!(scene.objects[0].shape, Shape::Sphere { .. }));
     let g = Geometry::build(&scene, false);
@@ -166,7 +157,7 @@ fn analytic_shapes_are_resolved_with_the_transform() {
     // The plane frame and its two triangles, CCW from the front.
     let scene = scene_with(
         &common::reference_dir(),
-        "shape = \"plane\"\nnormal = [0.0, 0.0, 1.0]\nsize = [2.0, 4.0]",
+        plane().normal([0.0, 0.0, 1.0]).size([2.0, 4.0]),
     );
     let g = Geometry::build(&scene, false);
     let t = &g.triangles;

@@ -3,6 +3,8 @@
 
 mod common;
 
+use common::{directional, material, mesh, plane, point, sphere, spot, SceneText};
+
 use approx::{abs_diff_eq, assert_abs_diff_eq, assert_relative_eq};
 use glam::DVec3;
 use phongref::accel::{Accel, Ray64};
@@ -203,34 +205,13 @@ fn light_touching_the_surface_is_finite_with_k0_zero() {
         assert!(inc32.intensity.is_finite());
     }
     // In a render: a point light lying on a plane, k0 = 0.
-    let src = r#"
-[camera]
-eye = [0.0, 3.0, 3.0]
-look_at = [0.0, 0.0, 0.0]
-up = [0.0, 1.0, 0.0]
-fov_y = 50.0
-width = 31
-height = 31
-near = 0.1
-far = 100.0
-
-[[light]]
-kind = "point"
-position = [0.0, 0.0, 0.0]
-attenuation = [0.0, 0.0, 1.0]
-
-[[light]]
-kind = "spot"
-position = [0.5, 0.0, 0.5]
-direction = [0.0, -1.0, 0.0]
-cutoff = 90.0
-attenuation = [0.0, 1.0, 0.0]
-
-[[object]]
-shape = "plane"
-size = [4.0, 4.0]
-"#;
-    let (a, b) = render_both(src);
+    let src = SceneText::new()
+        .camera([0.0, 3.0, 3.0], [0.0, 0.0, 0.0], 50.0, 31, 31)
+        .light(point([0.0, 0.0, 0.0]).attenuation([0.0, 0.0, 1.0]))
+        .light(spot([0.5, 0.0, 0.5], [0.0, -1.0, 0.0], 90.0).attenuation([0.0, 1.0, 0.0]))
+        .object(plane().size([4.0, 4.0]))
+        .build();
+    let (a, b) = render_both(&src);
     assert!(nan_free(&a) && nan_free(&b));
 }
 
@@ -253,36 +234,17 @@ fn halfway_vector_undefined_and_n_dot_l_zero() {
 
 #[test]
 fn zero_length_and_cancelling_normals_fall_back_to_the_face_normal() {
-    let dir = tempfile::tempdir().unwrap();
     // Triangle 1: all vn zero. Triangle 2: opposite vn at two corners, so
     // the normal interpolates to zero on the edge midpoint between them.
     let obj = "v -1 -1 0\nv 1 -1 0\nv 0 1 0\nv 2 -1 0\nv 3 1 0\nv 4 -1 0\nvn 0 0 0\nvn 0 0 1\nvn 0 0 -1\n\
                f 1//1 2//1 3//1\nf 4//2 6//3 5//2\n";
-    std::fs::write(dir.path().join("z.obj"), obj).unwrap();
-    let src = format!(
-        r#"
-[camera]
-eye = [1.5, 0.0, 6.0]
-look_at = [1.5, 0.0, 0.0]
-up = [0.0, 1.0, 0.0]
-fov_y = 50.0
-width = 41
-height = 21
-near = 0.1
-far = 100.0
-
-[render]
-ambient = [0.1, 0.1, 0.1]
-
-[[light]]
-kind = "directional"
-direction = [0.0, 0.0, -1.0]
-
-[[object]]
-mesh = "{}"
-"#,
-        dir.path().join("z.obj").display()
-    );
+    let dir = common::temp_folder(&[("z.obj", obj)]);
+    let src = SceneText::new()
+        .camera([1.5, 0.0, 6.0], [1.5, 0.0, 0.0], 50.0, 41, 21)
+        .render("ambient = [0.1, 0.1, 0.1]")
+        .light(directional([0.0, 0.0, -1.0]))
+        .object(mesh(&dir.path().join("z.obj").display().to_string()))
+        .build();
     let (a, b) = render_both(&src);
     assert!(nan_free(&a) && nan_free(&b));
     // Triangle 1 is lit as with its face normal: kd * 1 + ka * Ia.
@@ -325,30 +287,11 @@ fn spot_exponents_cutoffs_and_the_cone_edge() {
         (180.0, 1e4),
         (0.001, 1e4),
     ] {
-        let src = format!(
-            r#"
-[camera]
-eye = [0.0, 3.0, 3.0]
-look_at = [0.0, 0.0, 0.0]
-up = [0.0, 1.0, 0.0]
-fov_y = 50.0
-width = 21
-height = 21
-near = 0.1
-far = 100.0
-
-[[light]]
-kind = "spot"
-position = [0.0, 1.0, 0.0]
-direction = [0.0, -1.0, 0.0]
-cutoff = {cutoff}
-exponent = {exponent}
-
-[[object]]
-shape = "plane"
-size = [4.0, 4.0]
-"#
-        );
+        let src = SceneText::new()
+            .camera([0.0, 3.0, 3.0], [0.0, 0.0, 0.0], 50.0, 21, 21)
+            .light(spot([0.0, 1.0, 0.0], [0.0, -1.0, 0.0], cutoff).exponent(exponent))
+            .object(plane().size([4.0, 4.0]))
+            .build();
         let (a, b) = render_both(&src);
         assert!(
             nan_free(&a) && nan_free(&b),
@@ -386,73 +329,43 @@ fn extreme_intensities_never_overflow_to_infinity() {
 /// The three-spheres scene with every length multiplied by `s` and shifted
 /// by `t`; attenuation coefficients rescaled so the image is unchanged.
 fn transformed_scene(s: f64, t: f64) -> String {
-    let src = r#"
-[camera]
-eye = [E0, E1, E2]
-look_at = [T0, T5, T0]
-up = [0.0, 1.0, 0.0]
-fov_y = 40.0
-width = 96
-height = 64
-near = NEAR
-far = FAR
-
-[render]
-ambient = [0.08, 0.08, 0.08]
-
-[[light]]
-kind = "point"
-position = [L0, L1, L2]
-color = [1.6, 1.6, 1.5]
-attenuation = [1.0, K1, K2]
-
-[[material]]
-name = "m"
-ka = [0.3, 0.05, 0.05]
-kd = [0.8, 0.15, 0.1]
-ks = [0.6, 0.6, 0.6]
-shininess = 60.0
-
-[[object]]
-shape = "sphere"
-center = [C0, C1, C2]
-radius = R
-material = "m"
-
-[[object]]
-shape = "plane"
-center = [T0, T0, T0]
-normal = [0.0, 1.0, 0.0]
-size = [P, P]
-material = "m"
-
-[[object]]
-mesh = "meshes/two_tone.obj"
-translate = [M0, M1, M2]
-scale = S
-"#;
-    let f = |x: f64| format!("{:?}", x * s + t);
-    src.replace("E0", &f(0.0))
-        .replace("E1", &f(2.5))
-        .replace("E2", &f(7.0))
-        .replace("T5", &f(0.5))
-        .replace("T0", &f(0.0))
-        .replace("NEAR", &format!("{:?}", 0.1 * s))
-        .replace("FAR", &format!("{:?}", 100.0 * s))
-        .replace("L0", &f(2.0))
-        .replace("L1", &f(5.0))
-        .replace("L2", &f(3.0))
-        .replace("K1", &format!("{:?}", 0.05 / s))
-        .replace("K2", &format!("{:?}", 0.02 / (s * s)))
-        .replace("C0", &f(-0.5))
-        .replace("C1", &f(0.8))
-        .replace("C2", &f(0.0))
-        .replace("R", &format!("{:?}", 0.8 * s))
-        .replace("P", &format!("{:?}", 12.0 * s))
-        .replace("M0", &f(1.2))
-        .replace("M1", &f(0.5))
-        .replace("M2", &f(0.5))
-        .replace("S", &format!("{:?}", s))
+    let f = |x: f64| x * s + t;
+    let at = |p: [f64; 3]| p.map(f);
+    SceneText::new()
+        .camera(at([0.0, 2.5, 7.0]), at([0.0, 0.5, 0.0]), 40.0, 96, 64)
+        .near_far(0.1 * s, 100.0 * s)
+        .render("ambient = [0.08, 0.08, 0.08]")
+        .light(
+            point(at([2.0, 5.0, 3.0]))
+                .color([1.6, 1.6, 1.5])
+                .attenuation([1.0, 0.05 / s, 0.02 / (s * s)]),
+        )
+        .material(
+            material("m")
+                .ka([0.3, 0.05, 0.05])
+                .kd([0.8, 0.15, 0.1])
+                .ks([0.6, 0.6, 0.6])
+                .shininess(60.0),
+        )
+        .object(
+            sphere()
+                .center(at([-0.5, 0.8, 0.0]))
+                .radius(0.8 * s)
+                .material("m"),
+        )
+        .object(
+            plane()
+                .center(at([0.0, 0.0, 0.0]))
+                .normal([0.0, 1.0, 0.0])
+                .size([12.0 * s, 12.0 * s])
+                .material("m"),
+        )
+        .object(
+            mesh("meshes/two_tone.obj")
+                .translate(at([1.2, 0.5, 0.5]))
+                .scale(s),
+        )
+        .build()
 }
 
 #[test]
