@@ -31,6 +31,14 @@ shape = "sphere"
 material = "m"
 "#;
 
+/// The good scene with its sphere replaced by the OBJ file `name` holding
+/// `obj`, both in a folder of their own.
+fn load_with_mesh(name: &str, obj: &str) -> phongref::Result<Scene> {
+    let dir = common::temp_folder(&[(name, obj)]);
+    let src = GOOD.replace("shape = \"sphere\"", &format!("mesh = \"{name}\""));
+    Scene::from_source(&dir.path().join("s.toml"), &src)
+}
+
 /// Replaces `from` with `to` in the good scene and returns the error text.
 fn error_of(from: &str, to: &str) -> String {
     assert!(GOOD.contains(from), "test typo: {from}");
@@ -96,26 +104,14 @@ fn each_error_names_file_line_and_key() {
 
 #[test]
 fn bad_obj_indices_name_the_line() {
-    let dir = tempfile::tempdir().unwrap();
-    std::fs::write(
-        dir.path().join("m.obj"),
-        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 9\n",
-    )
-    .unwrap();
-    let src = GOOD.replace("shape = \"sphere\"", "mesh = \"m.obj\"");
-    let e = Scene::from_source(&dir.path().join("s.toml"), &src)
+    let e = load_with_mesh("m.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 9\n")
         .unwrap_err()
         .to_string();
     assert!(
         e.contains("m.obj:5: vertex index 9 is out of range (the file has 3 vertices)"),
         "{e}"
     );
-    std::fs::write(
-        dir.path().join("m.obj"),
-        "v 0 0 0\nv 1 0 nan\nv 0 1 0\nf 1 2 3\n",
-    )
-    .unwrap();
-    let e = Scene::from_source(&dir.path().join("s.toml"), &src)
+    let e = load_with_mesh("m.obj", "v 0 0 0\nv 1 0 nan\nv 0 1 0\nf 1 2 3\n")
         .unwrap_err()
         .to_string();
     assert!(e.contains("not finite"), "{e}");
@@ -135,15 +131,21 @@ fn json_scenes_are_accepted_and_their_errors_located() {
     assert_eq!(scene.camera.width, 8);
 }
 
-fn phongref(args: &[&str]) -> (i32, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_phongref"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stderr).to_string(),
-    )
+/// Runs phongref: its exit code (-1 for a signal) and its stderr.
+fn run(args: &[&str]) -> (i32, String) {
+    let out = common::phongref(args);
+    (out.status.code().unwrap_or(-1), common::stderr(&out))
+}
+
+/// `phongref render SCENE -o OUT ARGS...`: its exit code and stderr.
+fn render_to(scene: &Path, out: &Path, args: &[&str]) -> (i32, String) {
+    let paths = [
+        "render",
+        scene.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ];
+    run(&[&paths[..], args].concat())
 }
 
 #[test]
@@ -157,54 +159,24 @@ fn cli_exits_2_and_writes_nothing_on_bad_input() {
     .unwrap();
     let exr = dir.path().join("o.exr");
     let png = dir.path().join("o.png");
-    let (code, err) = phongref(&[
-        "render",
-        scene.to_str().unwrap(),
-        "-o",
-        exr.to_str().unwrap(),
-        "--png",
-        png.to_str().unwrap(),
-    ]);
+    let (code, err) = render_to(&scene, &exr, &["--png", png.to_str().unwrap()]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("bad.toml:6: unknown field `focal`"), "{err}");
     assert!(!exr.exists() && !png.exists());
     // A missing scene file.
-    let (code, err) = phongref(&[
-        "render",
-        "/nonexistent/scene.toml",
-        "-o",
-        exr.to_str().unwrap(),
-    ]);
+    let (code, err) = render_to(Path::new("/nonexistent/scene.toml"), &exr, &[]);
     assert_eq!(code, 2);
     assert!(err.contains("/nonexistent/scene.toml"), "{err}");
     // An output that is a directory, and one that is the input itself.
     std::fs::write(&scene, GOOD).unwrap();
-    let (code, err) = phongref(&[
-        "render",
-        scene.to_str().unwrap(),
-        "-o",
-        dir.path().to_str().unwrap(),
-    ]);
+    let (code, err) = render_to(&scene, dir.path(), &[]);
     assert_eq!(code, 2);
     assert!(err.contains("is a directory"), "{err}");
-    let (code, err) = phongref(&[
-        "render",
-        scene.to_str().unwrap(),
-        "-o",
-        scene.to_str().unwrap(),
-    ]);
+    let (code, err) = render_to(&scene, &scene, &[]);
     assert_eq!(code, 2);
     assert!(err.contains("overwrite the input"), "{err}");
     // A good render leaves exactly the two outputs, and no temporary files.
-    let (code, err) = phongref(&[
-        "render",
-        scene.to_str().unwrap(),
-        "-o",
-        exr.to_str().unwrap(),
-        "--png",
-        png.to_str().unwrap(),
-        "--json",
-    ]);
+    let (code, err) = render_to(&scene, &exr, &["--png", png.to_str().unwrap(), "--json"]);
     assert_eq!(code, 0, "{err}");
     let mut names: Vec<String> = std::fs::read_dir(dir.path())
         .unwrap()
@@ -226,12 +198,7 @@ fn outputs_never_overwrite_inputs_and_failures_leave_existing_files_alone() {
     )
     .unwrap();
     // The EXR would overwrite the mesh: refused, mesh intact.
-    let (code, err) = phongref(&[
-        "render",
-        scene.to_str().unwrap(),
-        "-o",
-        d.join("m.obj").to_str().unwrap(),
-    ]);
+    let (code, err) = render_to(&scene, &d.join("m.obj"), &[]);
     assert_eq!(code, 2);
     assert!(
         err.contains("would overwrite the input") && err.contains("m.obj"),
@@ -244,12 +211,7 @@ fn outputs_never_overwrite_inputs_and_failures_leave_existing_files_alone() {
     let out = d.join("keep.exr");
     std::fs::write(&out, b"previous").unwrap();
     std::fs::write(d.join("bad.toml"), "[camera]\n").unwrap();
-    let (code, err) = phongref(&[
-        "render",
-        d.join("bad.toml").to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    let (code, err) = render_to(&d.join("bad.toml"), &out, &[]);
     assert_eq!(code, 2);
     assert!(
         err.contains("bad.toml") && err.contains("missing field"),
@@ -258,27 +220,17 @@ fn outputs_never_overwrite_inputs_and_failures_leave_existing_files_alone() {
     assert_eq!(std::fs::read(&out).unwrap(), b"previous");
     // A scene path that is a folder, a scene that is not UTF-8, an output
     // whose folder is a file.
-    let (code, err) = phongref(&["render", d.to_str().unwrap()]);
+    let (code, err) = run(&["render", d.to_str().unwrap()]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("not a regular file"), "{err}");
     std::fs::write(d.join("latin1.toml"), b"# caf\xe9\n").unwrap();
-    let (code, err) = phongref(&[
-        "render",
-        d.join("latin1.toml").to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    let (code, err) = render_to(&d.join("latin1.toml"), &out, &[]);
     assert_eq!(code, 2);
     assert!(
         err.contains("latin1.toml: the scene file is not valid UTF-8"),
         "{err}"
     );
-    let (code, err) = phongref(&[
-        "render",
-        scene.to_str().unwrap(),
-        "-o",
-        d.join("m.obj/x.exr").to_str().unwrap(),
-    ]);
+    let (code, err) = render_to(&scene, &d.join("m.obj/x.exr"), &[]);
     assert_eq!(code, 2, "{err}");
     assert!(
         err.contains("m.obj/x.exr") || err.contains("m.obj"),
@@ -313,12 +265,7 @@ fn a_write_cut_short_by_a_file_size_limit_leaves_the_previous_file() {
     std::fs::write(&out, &previous).unwrap();
     // Unlimited, the EXR is far larger than the limit below.
     let free = d.join("free.exr");
-    let (code, _) = phongref(&[
-        "render",
-        d.join("big.toml").to_str().unwrap(),
-        "-o",
-        free.to_str().unwrap(),
-    ]);
+    let (code, _) = render_to(&d.join("big.toml"), &free, &[]);
     assert_eq!(code, 0);
     let size = std::fs::metadata(&free).unwrap().len();
     std::fs::remove_file(&free).unwrap();
@@ -400,13 +347,11 @@ fn remaining_error_rows_of_the_readme_table() {
         e.contains("bad.toml") && e.contains("missing field `camera`"),
         "{e}"
     );
-    let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("empty.obj"), "v 0 0 0\n").unwrap();
-    let src = GOOD.replace("shape = \"sphere\"", "mesh = \"empty.obj\"");
-    let e = Scene::from_source(&dir.path().join("s.toml"), &src)
+    let e = load_with_mesh("empty.obj", "v 0 0 0\n")
         .unwrap_err()
         .to_string();
     assert!(e.contains("empty.obj: the OBJ file has no faces"), "{e}");
+    let dir = tempfile::tempdir().unwrap();
     let scene = dir.path().join("s.toml");
     std::fs::write(&scene, GOOD).unwrap();
     let out = dir.path().join("o.exr");
@@ -419,14 +364,7 @@ fn remaining_error_rows_of_the_readme_table() {
             "--light-samples: light samples must be at least 1",
         ),
     ] {
-        let (code, err) = phongref(&[
-            "render",
-            scene.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            flag,
-            value,
-        ]);
+        let (code, err) = render_to(&scene, &out, &[flag, value]);
         assert_eq!(code, 2, "{err}");
         assert!(err.contains(message), "{err}");
         assert!(!out.exists());
@@ -460,12 +398,10 @@ fn sample_counts_near_u32_max_are_errors_not_overflows() {
 /// numbers. MTL lines are now checked first, with the file and line.
 #[test]
 fn malformed_mtl_lines_name_the_mtl_file_and_line() {
-    let dir = tempfile::tempdir().unwrap();
-    std::fs::write(
-        dir.path().join("m.obj"),
+    let dir = common::temp_folder(&[(
+        "m.obj",
         "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\n",
-    )
-    .unwrap();
+    )]);
     let src = GOOD
         .replace("shape = \"sphere\"", "mesh = \"m.obj\"")
         .replace("material = \"m\"\n", "");
@@ -512,12 +448,7 @@ fn malformed_mtl_lines_name_the_mtl_file_and_line() {
 /// of three or more points became a face.
 #[test]
 fn texture_indices_are_checked_and_polylines_are_not_faces() {
-    let dir = tempfile::tempdir().unwrap();
-    let src = GOOD.replace("shape = \"sphere\"", "mesh = \"m.obj\"");
-    let load = |obj: &str| {
-        std::fs::write(dir.path().join("m.obj"), obj).unwrap();
-        Scene::from_source(&dir.path().join("s.toml"), &src)
-    };
+    let load = |obj: &str| load_with_mesh("m.obj", obj);
     let e = load("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/-5 2/1 3/1\n")
         .unwrap_err()
         .to_string();
@@ -545,15 +476,12 @@ fn texture_indices_are_checked_and_polylines_are_not_faces() {
 /// now off for obvhs (Cargo.toml).
 #[test]
 fn large_coordinates_build_a_bvh_in_debug_builds() {
-    let dir = tempfile::tempdir().unwrap();
-    std::fs::write(
-        dir.path().join("m.obj"),
+    let scene = load_with_mesh(
+        "m.obj",
         "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0.5 0.5 -42949672965\nv -.5 .5 -0.5\n\
          v -0.5 -0 .5\nv 0.5 100.5 055\nf 1 4 3 2\nf 5 6 1 8 7 3\nf 1 8 4\nf 2 3 7 6 4 1\n",
     )
     .unwrap();
-    let src = GOOD.replace("shape = \"sphere\"", "mesh = \"m.obj\"");
-    let scene = Scene::from_source(&dir.path().join("s.toml"), &src).unwrap();
     let prepared = phongref::pipeline::Prepared::from_scene(scene, false, 0.0);
     let (film, stats) = prepared.render(&Default::default(), &|_| {});
     assert_eq!(stats.repairs.nan_values, 0);

@@ -2,12 +2,19 @@
 //! export (`phongref scene --json`), on images and scenes made here.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
 use approx::{abs_diff_eq, assert_abs_diff_eq, assert_relative_eq};
 use phongref::film::Film;
 use phongref::oracle::{
     self, fmt_g, IdiffThresholds, Limit, Mask, Metric, Options, Thresholds, Verdict,
+};
+
+mod common;
+
+use common::{
+    assert_success, directional, json_object, material, phongref, plane, sphere, spot, stderr,
+    stdout, SceneText,
 };
 
 /// A `w` x `h` film filled by `f(x, y) -> rgb`, fully covered.
@@ -189,7 +196,7 @@ fn compare_prints_the_figures_idiff_prints() {
     assert_eq!(m.max_abs, want.max);
     assert_eq!((m.max_at.x, m.max_at.y, m.max_at.channel), want.at);
 
-    let out = run(&[
+    let out = phongref(&[
         "compare",
         path(&pa),
         path(&pb),
@@ -610,17 +617,6 @@ fn assert_close_panics_with_the_report_and_writes_the_heatmap() {
 
 // ---- the command line ----
 
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_phongref"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn stdout(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
-
 fn path(p: &Path) -> &str {
     p.to_str().unwrap()
 }
@@ -642,11 +638,11 @@ fn compare_exits_0_within_tolerance_1_over_it_and_2_on_bad_input() {
     let (a, b) = exr_pair(dir.path(), 0.01);
     let (a, b) = (path(&a), path(&b));
 
-    let within = run(&["compare", a, b, "--fail", "0.02", "--warn", "0.02"]);
+    let within = phongref(&["compare", a, b, "--fail", "0.02", "--warn", "0.02"]);
     assert_eq!(within.status.code(), Some(0), "{}", stdout(&within));
     assert!(stdout(&within).ends_with("PASS\n"));
 
-    let warned = run(&["compare", a, b, "-fail", "0.02", "-warn", "0.005"]);
+    let warned = phongref(&["compare", a, b, "-fail", "0.02", "-warn", "0.005"]);
     assert_eq!(
         warned.status.code(),
         Some(0),
@@ -654,17 +650,17 @@ fn compare_exits_0_within_tolerance_1_over_it_and_2_on_bad_input() {
     );
     assert!(stdout(&warned).ends_with("WARNING\n"));
 
-    let over = run(&["compare", a, b, "--fail", "0.005"]);
+    let over = phongref(&["compare", a, b, "--fail", "0.005"]);
     assert_eq!(over.status.code(), Some(1));
     assert!(stdout(&over).ends_with("FAILURE\n"));
 
-    let over_metric = run(&["compare", a, b, "--fail-above", "rmse=0.001", "--json"]);
+    let over_metric = phongref(&["compare", a, b, "--fail-above", "rmse=0.001", "--json"]);
     assert_eq!(over_metric.status.code(), Some(1));
-    let json: serde_json::Value = serde_json::from_slice(&over_metric.stdout).unwrap();
+    let json = json_object(&over_metric);
     assert_eq!(json["verdict"], "FAILURE");
     assert_abs_diff_eq!(json["rmse"].as_f64().unwrap(), 0.01, epsilon = 1e-6);
 
-    let report_only = run(&["compare", a, b]);
+    let report_only = phongref(&["compare", a, b]);
     assert_eq!(report_only.status.code(), Some(0));
 }
 
@@ -696,13 +692,13 @@ fn compare_bad_input_exits_2_with_a_clear_message() {
         ),
     ];
     for (args, needle) in cases {
-        let out = run(&args);
-        let err = String::from_utf8_lossy(&out.stderr);
+        let out = phongref(&args);
+        let err = stderr(&out);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
         assert!(err.contains(needle), "{args:?}: `{needle}` not in {err}");
     }
-    let both = run(&["compare", path(&a), path(&small)]);
-    let err = String::from_utf8_lossy(&both.stderr);
+    let both = phongref(&["compare", path(&a), path(&small)]);
+    let err = stderr(&both);
     assert!(
         err.contains("ref.exr") && err.contains("small.png"),
         "{err}"
@@ -722,7 +718,7 @@ fn compare_mask_heatmap_and_json_from_the_command_line() {
     reference.write_exr(&pa, &[]).unwrap();
     image.write_exr(&pb, &[]).unwrap();
     let heat = dir.path().join("sub").join("heat.png");
-    let out = run(&[
+    let out = phongref(&[
         "compare",
         path(&pa),
         path(&pb),
@@ -733,71 +729,55 @@ fn compare_mask_heatmap_and_json_from_the_command_line() {
         "0.1",
         "--mask",
     ]);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_success(&out);
+    let json = json_object(&out);
     assert_eq!(
         (json["pixels"].as_u64(), json["max_abs"].as_f64()),
         (Some(60), Some(0.0))
     );
     assert_eq!(json["psnr"], "inf");
     assert!(heat.exists());
-    let unmasked = run(&["compare", path(&pa), path(&pb), "--json", "--fail", "0.1"]);
+    let unmasked = phongref(&["compare", path(&pa), path(&pb), "--json", "--fail", "0.1"]);
     assert_eq!(unmasked.status.code(), Some(1));
 }
 
 // ---- scene export ----
 
-const SCENE: &str = r#"
-[camera]
-eye = [1.0, 2.0, 6.0]
-look_at = [0.0, 0.5, 0.0]
-up = [0.0, 1.0, 0.0]
-fov_y = 40.0
-width = 160
-height = 120
-near = 0.1
-far = 50.0
-
-[[light]]
-kind = "spot"
-position = [0.0, 5.0, 0.0]
-direction = [0.0, -2.0, 0.0]
-cutoff = 30.0
-exponent = 8.0
-color = [1.0, 1.0, 1.0]
-
-[[light]]
-kind = "directional"
-direction = [-1.0, -2.0, -2.0]
-color = [0.3, 0.3, 0.3]
-
-[[material]]
-name = "red"
-kd = [0.7, 0.1, 0.1]
-ks = [0.5, 0.5, 0.5]
-shininess = 32.0
-
-[[object]]
-shape = "sphere"
-center = [0.0, 1.0, 0.0]
-radius = 1.0
-tessellation = { kind = "uv", stacks = 8, slices = 16 }
-material = "red"
-
-[[object]]
-shape = "plane"
-center = [0.0, 0.0, 0.0]
-normal = [0.0, 1.0, 0.0]
-size = [10.0, 10.0]
-rotate = [0.0, 90.0, 0.0]
-translate = [1.0, 2.0, 3.0]
-scale = 2.0
-"#;
+/// A spot and a sun, a tessellated sphere and a transformed plane.
+fn export_scene() -> String {
+    SceneText::new()
+        .camera([1.0, 2.0, 6.0], [0.0, 0.5, 0.0], 40.0, 160, 120)
+        .near_far(0.1, 50.0)
+        .light(
+            spot([0.0, 5.0, 0.0], [0.0, -2.0, 0.0], 30.0)
+                .exponent(8.0)
+                .color([1.0, 1.0, 1.0]),
+        )
+        .light(directional([-1.0, -2.0, -2.0]).color([0.3, 0.3, 0.3]))
+        .material(
+            material("red")
+                .kd([0.7, 0.1, 0.1])
+                .ks([0.5, 0.5, 0.5])
+                .shininess(32.0),
+        )
+        .object(
+            sphere()
+                .center([0.0, 1.0, 0.0])
+                .radius(1.0)
+                .uv(8, 16)
+                .material("red"),
+        )
+        .object(
+            plane()
+                .center([0.0, 0.0, 0.0])
+                .normal([0.0, 1.0, 0.0])
+                .size([10.0, 10.0])
+                .rotate([0.0, 90.0, 0.0])
+                .translate([1.0, 2.0, 3.0])
+                .scale(2.0),
+        )
+        .build()
+}
 
 fn numbers(v: &serde_json::Value) -> Vec<f64> {
     v.as_array()
@@ -821,15 +801,10 @@ fn assert_all_close(got: &[f64], want: &[f64], what: &str) {
 fn scene_json_gives_opengl_matrices_lights_and_objects() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("s.toml");
-    std::fs::write(&file, SCENE).unwrap();
-    let out = run(&["scene", path(&file), "--json"]);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    std::fs::write(&file, export_scene()).unwrap();
+    let out = phongref(&["scene", path(&file), "--json"]);
+    assert_success(&out);
+    let j = json_object(&out);
 
     // gluLookAt(eye, look_at, up), column-major.
     let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
@@ -923,7 +898,7 @@ fn scene_json_gives_opengl_matrices_lights_and_objects() {
 
 #[test]
 fn scene_of_a_missing_file_exits_2() {
-    let out = run(&["scene", "/nonexistent/scene.toml", "--json"]);
+    let out = phongref(&["scene", "/nonexistent/scene.toml", "--json"]);
     assert_eq!(out.status.code(), Some(2));
 }
 

@@ -8,11 +8,11 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::OnceLock;
 
 use approx::{assert_abs_diff_eq, assert_relative_eq};
+use common::{assert_success, phongref, phongref_in, stderr, stdout};
 use phongref::report::{self, sweep, Config};
 use serde_json::Value;
 
@@ -22,17 +22,20 @@ fn quick_report() -> &'static (PathBuf, Value) {
     REPORT.get_or_init(|| {
         let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("report_quick");
         let _ = std::fs::remove_dir_all(&dir);
-        let out = Command::new(env!("CARGO_BIN_EXE_phongref"))
-            .args(["report", "--quick", "--threads", "2", "--out"])
-            .arg(&dir)
-            .output()
-            .expect("phongref runs");
+        let out = phongref(&[
+            "report",
+            "--quick",
+            "--threads",
+            "2",
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
         assert!(
             out.status.success(),
             "phongref report failed: {}",
-            String::from_utf8_lossy(&out.stderr)
+            stderr(&out)
         );
-        let stdout = String::from_utf8_lossy(&out.stdout);
+        let stdout = stdout(&out);
         assert!(
             stdout.contains("index.html"),
             "summary names the page: {stdout}"
@@ -352,13 +355,9 @@ fn area_light_variant_replaces_the_point_light_only() {
 #[test]
 fn output_folder_that_is_a_file_is_refused() {
     let tmp = tempfile::NamedTempFile::new().unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_phongref"))
-        .args(["report", "--quick", "--out"])
-        .arg(tmp.path())
-        .output()
-        .unwrap();
+    let out = phongref(&["report", "--quick", "--out", tmp.path().to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("not an output folder"));
+    assert!(stderr(&out).contains("not an output folder"));
 }
 
 #[test]
@@ -369,16 +368,8 @@ fn a_scene_file_is_reported_under_its_name() {
         .replace("width = 256", "width = 32")
         .replace("height = 192", "height = 24");
     std::fs::write(&scene, text).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_phongref"))
-        .current_dir(tmp.path())
-        .args(["report", "--quick", "tiny.toml"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = phongref_in(tmp.path(), &["report", "--quick", "tiny.toml"]);
+    assert_success(&out);
     let dir: &Path = &tmp.path().join("out/report/tiny");
     assert!(dir.join("report.json").is_file());
     let copied = std::fs::read_to_string(dir.join("scene.toml")).unwrap();
