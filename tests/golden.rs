@@ -5,22 +5,13 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
+use common::reference_scenes;
 use phongref::film::{to_u8, Film};
 use phongref::pipeline::{exr_attributes, Prepared};
 use phongref::raster::{Mode, Rasterizer};
 use phongref::raycast::RenderOptions;
-
-fn reference_scenes() -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir(common::reference_dir())
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-        .collect();
-    v.sort();
-    v
-}
 
 fn render_file(path: &Path) -> (Film, Prepared) {
     let prepared = Prepared::load(path, false).unwrap();

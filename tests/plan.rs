@@ -7,19 +7,15 @@ use phongref::pipeline::Prepared;
 use phongref::raycast::{Precision, RenderOptions};
 
 fn reference_sources() -> Vec<(String, String)> {
-    let mut v: Vec<(String, String)> = std::fs::read_dir(common::reference_dir())
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+    common::reference_scenes()
+        .into_iter()
         .map(|p| {
             (
                 p.display().to_string(),
                 std::fs::read_to_string(&p).unwrap(),
             )
         })
-        .collect();
-    v.sort();
-    v
+        .collect()
 }
 
 /// Stiff variants of the reference scenes (the cases of tests/stiff_cases.rs
