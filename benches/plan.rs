@@ -8,46 +8,31 @@ use phongref::pipeline::Prepared;
 use phongref::raycast::RenderOptions;
 use phongref::scene::Scene;
 
-const DIFFUSE: &str = r#"
-[camera]
-eye = [0.0, 0.0, 5.0]
-look_at = [0.0, 0.0, 0.0]
-up = [0.0, 1.0, 0.0]
-fov_y = 30.0
-width = 256
-height = 256
-near = 0.1
-far = 100.0
+#[path = "../tests/common/mod.rs"]
+mod common;
 
-[render]
-ambient = [0.1, 0.1, 0.1]
+use common::{directional, material, point, sphere, SceneText, Table};
 
-[[light]]
-kind = "directional"
-direction = [-1.0, -1.0, -1.0]
-
-[[material]]
-name = "matte"
-ka = [0.2, 0.2, 0.2]
-kd = [0.7, 0.6, 0.5]
-
-[[object]]
-shape = "sphere"
-material = "matte"
-"#;
+/// A sphere in `material`, lit by `light`, 256 x 256.
+fn sphere_scene(light: Table, material: Table) -> String {
+    SceneText::new()
+        .camera([0.0, 0.0, 5.0], [0.0, 0.0, 0.0], 30.0, 256, 256)
+        .render("ambient = [0.1, 0.1, 0.1]")
+        .light(light)
+        .material(material)
+        .object(sphere().material("matte"))
+        .build()
+}
 
 fn scenes() -> Vec<(&'static str, String)> {
-    let glossy_point = DIFFUSE
-        .replace(
-            "kd = [0.7, 0.6, 0.5]",
-            "kd = [0.7, 0.6, 0.5]\nks = [0.5, 0.5, 0.5]\nshininess = 40.0",
-        )
-        .replace(
-            "kind = \"directional\"\ndirection = [-1.0, -1.0, -1.0]",
-            "kind = \"point\"\nposition = [2.0, 3.0, 4.0]\nattenuation = [1.0, 0.1, 0.01]",
-        );
+    let matte = || material("matte").ka([0.2, 0.2, 0.2]).kd([0.7, 0.6, 0.5]);
+    let diffuse = sphere_scene(directional([-1.0, -1.0, -1.0]), matte());
+    let glossy_point = sphere_scene(
+        point([2.0, 3.0, 4.0]).attenuation([1.0, 0.1, 0.01]),
+        matte().ks([0.5, 0.5, 0.5]).shininess(40.0),
+    );
     vec![
-        ("diffuse_directional", DIFFUSE.to_string()),
+        ("diffuse_directional", diffuse),
         ("glossy_point_no_shadow_possible", glossy_point),
     ]
 }

@@ -15,59 +15,46 @@ use phongref::geometry::Geometry;
 use phongref::raster::{Mode, Rasterizer};
 use phongref::scene::Scene;
 
-const LIGHTS: &str = r#"
-[render]
-ambient = [0.1, 0.1, 0.1]
+#[path = "../tests/common/mod.rs"]
+mod common;
 
-[[light]]
-kind = "point"
-position = [3.0, 5.0, 4.0]
-color = [0.8, 0.8, 0.8]
+use common::{directional, material, plane, point, sphere, SceneText};
 
-[[light]]
-kind = "directional"
-direction = [-0.3, -1.0, -0.5]
-color = [0.4, 0.4, 0.4]
-
-[[material]]
-name = "m"
-ka = [0.2, 0.2, 0.2]
-kd = [0.7, 0.6, 0.5]
-ks = [0.5, 0.5, 0.5]
-shininess = 30.0
-"#;
-
-const CAMERA: &str = r#"
-[camera]
-eye = [0.0, 1.0, 4.0]
-look_at = [0.0, 0.0, 0.0]
-up = [0.0, 1.0, 0.0]
-fov_y = 45.0
-width = 1024
-height = 1024
-near = 0.01
-far = 100.0
-"#;
+/// A 1024 x 1024 camera, a point light and a sun, and the material `m`.
+fn lit() -> SceneText {
+    SceneText::new()
+        .camera([0.0, 1.0, 4.0], [0.0, 0.0, 0.0], 45.0, 1024, 1024)
+        .near_far(0.01, 100.0)
+        .render("ambient = [0.1, 0.1, 0.1]")
+        .light(point([3.0, 5.0, 4.0]).color([0.8, 0.8, 0.8]))
+        .light(directional([-0.3, -1.0, -0.5]).color([0.4, 0.4, 0.4]))
+        .material(
+            material("m")
+                .ka([0.2, 0.2, 0.2])
+                .kd([0.7, 0.6, 0.5])
+                .ks([0.5, 0.5, 0.5])
+                .shininess(30.0),
+        )
+}
 
 /// About 262k triangles of sphere and a floor.
 fn procedural() -> Scene {
-    let src = format!(
-        r#"{CAMERA}{LIGHTS}
-[[object]]
-shape = "sphere"
-center = [0.0, 0.0, 0.0]
-radius = 1.2
-tessellation = {{ kind = "uv", stacks = 256, slices = 512 }}
-material = "m"
-
-[[object]]
-shape = "plane"
-center = [0.0, -1.2, 0.0]
-normal = [0.0, 1.0, 0.0]
-size = [8.0, 8.0]
-material = "m"
-"#
-    );
+    let src = lit()
+        .object(
+            sphere()
+                .center([0.0, 0.0, 0.0])
+                .radius(1.2)
+                .uv(256, 512)
+                .material("m"),
+        )
+        .object(
+            plane()
+                .center([0.0, -1.2, 0.0])
+                .normal([0.0, 1.0, 0.0])
+                .size([8.0, 8.0])
+                .material("m"),
+        )
+        .build();
     Scene::from_source(Path::new("procedural.toml"), &src).expect("procedural scene")
 }
 
@@ -75,10 +62,9 @@ material = "m"
 /// c + r (0, 0.3, 2.5) looking at c, fov 45.
 fn mesh_scene(path: &Path) -> Scene {
     let mesh = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
-    let src = format!(
-        "{CAMERA}{LIGHTS}\n[[object]]\nmesh = {:?}\nmaterial = \"m\"\n",
-        mesh.display().to_string()
-    );
+    let src = lit()
+        .object(common::mesh(&mesh.display().to_string()).material("m"))
+        .build();
     let mut scene = Scene::from_source(Path::new("mesh.toml"), &src).expect("mesh scene");
     let g = Geometry::build(&scene, true);
     let points = g.triangles.iter().flat_map(|t| t.p);
