@@ -68,7 +68,7 @@ fn each_error_names_file_line_and_key() {
         ("far = 100.0", "far = 0.05", "bad.toml:9: `camera.far`: must be greater than near"),
         ("up = [0.0, 1.0, 0.0]", "up = [0.0, 0.0, -1.0]", "bad.toml:4: `camera.up`: must be non-zero and not parallel"),
         ("eye = [0.0, 0.0, 5.0]", "eye = [nan, 0.0, 5.0]", "bad.toml:2: `camera.eye`: must be finite"),
-                ("position = [1.0, 1.0, 1.0]", "position = [1.0, 1.0, 1.0]\nattenuation = [0.0, 0.0, 0.0]", "bad.toml:14: `light[0].attenuation`: coefficients must not all be zero"),
+        ("position = [1.0, 1.0, 1.0]", "position = [1.0, 1.0, 1.0]\nattenuation = [0.0, 0.0, 0.0]", "bad.toml:14: `light[0].attenuation`: coefficients must not all be zero"),
         ("position = [1.0, 1.0, 1.0]", "position = [1.0, 1.0, 1.0]\nattenuation = [1.0, -1.0, 0.0]", "bad.toml:14: `light[0].attenuation`: must be >= 0"),
         ("position = [1.0, 1.0, 1.0]", "position = [1.0, 1.0, inf]", "bad.toml:13: `light[0].position`: must be finite"),
         ("position = [1.0, 1.0, 1.0]", "position = [1.0, 1.0, 1.0]\ncutoff = 30.0", "bad.toml:14: `light[0].cutoff`: is not a key of a point light"),

@@ -30,7 +30,8 @@ pub fn reference_scenes() -> Vec<PathBuf> {
     v
 }
 
-/// Parses scene TOML as if it were the file `dir/name`.
+/// Parses scene TOML as if it were the file `reference/inline.toml` (so
+/// that mesh paths resolve against `reference/`).
 pub fn scene(src: &str) -> Scene {
     Scene::from_source(&reference_dir().join("inline.toml"), src).expect("test scene is valid")
 }
@@ -323,7 +324,7 @@ impl SceneText {
             .sections
             .iter_mut()
             .find(|t| t.header == "[camera]")
-            .expect("camera() comes first");
+            .expect("camera() before up() or near_far()");
         let prefix = format!("{key} = ");
         let line = camera
             .lines
