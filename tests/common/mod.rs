@@ -49,7 +49,7 @@ pub fn render_scene(scene: Scene, options: &RenderOptions) -> Film {
 }
 
 /// The primary ray through the centre of pixel (i, j), written out from
-/// SCENE_FORMAT.md independently of `phongref::camera`.
+/// docs/scene-format.md independently of `phongref::camera`.
 pub fn camera_ray(
     eye: DVec3,
     look_at: DVec3,
