@@ -4,8 +4,6 @@
 
 mod common;
 
-use std::process::Command;
-
 use common::{camera_ray, hit_sphere};
 use glam::{DMat4, DVec3, DVec4};
 use phongref::aov::{AovSet, NO_PRIM};
@@ -68,17 +66,14 @@ fn aov_channels_round_trip_through_the_exr_and_are_absent_by_default() {
     let scene = common::reference_dir().join("three_spheres.toml");
     let run = |out: &str, extra: &[&str]| {
         let path = dir.path().join(out);
-        let status = Command::new(env!("CARGO_BIN_EXE_phongref"))
-            .args([
-                "render",
-                scene.to_str().unwrap(),
-                "-o",
-                path.to_str().unwrap(),
-            ])
-            .args(extra)
-            .status()
-            .unwrap();
-        assert!(status.success());
+        let mut args = vec![
+            "render",
+            scene.to_str().unwrap(),
+            "-o",
+            path.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        common::assert_success(&common::phongref(&args));
         Film::read_exr(&path).unwrap()
     };
     let plain = run("plain.exr", &[]);
@@ -148,22 +143,8 @@ fn the_interior_mask_keeps_pixels_away_from_the_silhouette() {
             })
             .count();
         let mask = format!("--mask=interior={n}");
-        let out = Command::new(env!("CARGO_BIN_EXE_phongref"))
-            .args([
-                "compare",
-                reference.to_str().unwrap(),
-                reference.to_str().unwrap(),
-                &mask,
-                "--json",
-            ])
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let r = reference.to_str().unwrap();
+        let (v, _) = common::json_run(dir.path(), &["compare", r, r, &mask, "--json"]);
         assert_eq!(v["pixels"].as_u64(), Some(inside as u64), "n = {n}");
         assert!(inside > 5000);
         depth_rule = (0..128 * 128)
@@ -184,17 +165,10 @@ fn the_interior_mask_keeps_pixels_away_from_the_silhouette() {
     // A reference without the channels is refused with a message.
     with_aov.aovs = Default::default();
     with_aov.write_exr(&reference, &[]).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_phongref"))
-        .args([
-            "compare",
-            reference.to_str().unwrap(),
-            reference.to_str().unwrap(),
-            "--mask=interior",
-        ])
-        .output()
-        .unwrap();
+    let r = reference.to_str().unwrap();
+    let out = common::phongref(&["compare", r, r, "--mask=interior"]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("depth and primitive channels"));
+    assert!(common::stderr(&out).contains("depth and primitive channels"));
 }
 
 /// Two spheres, one in front of the other: where the front one's
