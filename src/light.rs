@@ -48,7 +48,7 @@ impl<R: Real> Attenuation<R> {
     }
     fn cast<S: Real>(&self) -> Attenuation<S> {
         Attenuation {
-            k: self.k.map(|x| S::of(x.to_f64())),
+            k: self.k.map(|x| S::saturating(x.to_f64())),
         }
     }
 }
@@ -254,11 +254,11 @@ impl<R: Real> Light<R> {
                 center: center.cast(),
                 u: u.cast(),
                 v: v.cast(),
-                radius: S::of(radius.to_f64()),
+                radius: S::saturating(radius.to_f64()),
             },
             Emitter::Sphere { center, radius } => Emitter::Sphere {
                 center: center.cast(),
-                radius: S::of(radius.to_f64()),
+                radius: S::saturating(radius.to_f64()),
             },
         };
         Light {
@@ -267,8 +267,8 @@ impl<R: Real> Light<R> {
             attenuation: self.attenuation.cast(),
             cone: self.cone.map(|c| Cone {
                 axis: c.axis.cast(),
-                cos_cutoff: c.cos_cutoff.map(|x| S::of(x.to_f64())),
-                exponent: S::of(c.exponent.to_f64()),
+                cos_cutoff: c.cos_cutoff.map(|x| S::saturating(x.to_f64())),
+                exponent: S::saturating(c.exponent.to_f64()),
             }),
             samples: self.samples,
         }

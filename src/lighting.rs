@@ -58,7 +58,7 @@ impl<R: Real> Material<R> {
             ka: self.ka.cast(),
             kd: self.kd.cast(),
             ks: self.ks.cast(),
-            shininess: S::of(self.shininess.to_f64()),
+            shininess: S::saturating(self.shininess.to_f64()),
             emission: self.emission.cast(),
         }
     }

@@ -291,11 +291,14 @@ impl<'a> RayCaster<'a> {
             let surfaces = aov::surfaces(self.geometry);
             film.aovs = Aovs::from_samples(self.aovs, &samples, &surfaces);
         }
-        let stats = RenderStats {
+        let mut stats = RenderStats {
             primary_rays: w as u64 * h as u64 * self.spp as u64,
             shadow_rays: shadow_rays.into_inner(),
             repairs,
         };
+        if self.precision == Precision::F32 {
+            stats.repairs.saturated_values += self.scene.values_beyond_f32();
+        }
         (film, stats)
     }
 

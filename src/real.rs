@@ -11,6 +11,11 @@ pub trait Real:
 {
     /// Converts from `f64`, rounding to nearest.
     fn of(x: f64) -> Self;
+    /// Converts from `f64`, rounding to nearest, a finite value beyond this
+    /// type's range held at its largest finite value: a coefficient of
+    /// 1e300 stays a (huge) number in f32 instead of becoming infinity,
+    /// whose product with a zero would be NaN.
+    fn saturating(x: f64) -> Self;
     /// Converts to `f64` exactly.
     fn to_f64(self) -> f64;
     /// `sqrt(x^2 + y^2 + z^2)` without overflow or underflow.
@@ -20,6 +25,13 @@ pub trait Real:
 impl Real for f32 {
     fn of(x: f64) -> Self {
         x as f32
+    }
+    fn saturating(x: f64) -> Self {
+        if x.is_finite() {
+            x.clamp(-f64::from(f32::MAX), f64::from(f32::MAX)) as f32
+        } else {
+            x as f32
+        }
     }
     fn to_f64(self) -> f64 {
         self as f64
@@ -35,6 +47,9 @@ impl Real for f32 {
 
 impl Real for f64 {
     fn of(x: f64) -> Self {
+        x
+    }
+    fn saturating(x: f64) -> Self {
         x
     }
     fn to_f64(self) -> f64 {
@@ -120,9 +135,10 @@ impl<R: Real> V3<R> {
     pub fn is_zero(self) -> bool {
         self.x == R::zero() && self.y == R::zero() && self.z == R::zero()
     }
-    /// Converts to another precision.
+    /// Converts to another precision, saturating (see [`Real::saturating`]).
     pub fn cast<S: Real>(self) -> V3<S> {
-        V3::of(self.to_f64())
+        let [x, y, z] = self.to_f64();
+        v3(S::saturating(x), S::saturating(y), S::saturating(z))
     }
 }
 

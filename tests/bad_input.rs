@@ -66,7 +66,7 @@ fn each_error_names_file_line_and_key() {
         ("height = 16", "height = 0", "bad.toml:7: `camera.height`: must be at least 1"),
         ("near = 0.1", "near = -1.0", "bad.toml:8: `camera.near`: must be > 0"),
         ("far = 100.0", "far = 0.05", "bad.toml:9: `camera.far`: must be greater than near"),
-        ("up = [0.0, 1.0, 0.0]", "up = [0.0, 0.0, -1.0]", "bad.toml:4: `camera.up`: must be non-zero and not parallel"),
+        ("up = [0.0, 1.0, 0.0]", "up = [0.0, 0.0, -1.0]", "bad.toml:4: `camera.up`: must not be parallel to the view direction"),
         ("eye = [0.0, 0.0, 5.0]", "eye = [nan, 0.0, 5.0]", "bad.toml:2: `camera.eye`: must be finite"),
         ("position = [1.0, 1.0, 1.0]", "position = [1.0, 1.0, 1.0]\nattenuation = [0.0, 0.0, 0.0]", "bad.toml:14: `light[0].attenuation`: coefficients must not all be zero"),
         ("position = [1.0, 1.0, 1.0]", "position = [1.0, 1.0, 1.0]\nattenuation = [1.0, -1.0, 0.0]", "bad.toml:14: `light[0].attenuation`: must be >= 0"),

@@ -316,10 +316,13 @@ fn extreme_intensities_never_overflow_to_infinity() {
         assert!(nan_free(&a) && nan_free(&b), "colour {colour}");
         if colour == "1e300" {
             // Beyond f32's range: the EXR receives f32::MAX, never
-            // infinity, and the render says how often.
+            // infinity, and the render says how often. In f32 the light's
+            // colour itself is held at f32::MAX (counted as one saturated
+            // value each), so the image is huge but finite.
             assert!(a.stats.repairs.saturated_values > 0);
-            assert!(b.stats.repairs.saturated_values > 0);
-            assert!(a.rgb.contains(&f32::MAX) && b.rgb.contains(&f32::MAX));
+            assert!(a.rgb.contains(&f32::MAX));
+            assert!(b.stats.repairs.saturated_values >= 3);
+            assert!(b.rgb.iter().any(|&v| v > 1e37));
         } else {
             assert_eq!(a.stats.repairs.saturated_values, 0, "colour {colour}");
         }

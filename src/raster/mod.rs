@@ -296,7 +296,8 @@ impl<'a> Rasterizer<'a> {
             facing: &scratch.facing,
             id_mask: (1u64 << cov.id_bits) - 1,
         };
-        let (pixels_shaded, evaluations, repairs) = frame.shade(mode, film);
+        let (pixels_shaded, evaluations, mut repairs) = frame.shade(mode, film);
+        repairs.saturated_values += self.scene.values_beyond_f32();
         scratch.depth = depth.0;
         scratch.depth_clean = true;
         RasterStats {

@@ -224,6 +224,27 @@ impl Scene {
         Ok(scene)
     }
 
+    /// How many of the values an f32 evaluation takes from the scene (light
+    /// colours, attenuations and spot exponents, material coefficients and
+    /// shininess, the ambient light) lie beyond f32's range: each is held at
+    /// `f32::MAX` there ([`crate::real::Real::saturating`]), and counted
+    /// with the image's saturated values.
+    pub(crate) fn values_beyond_f32(&self) -> u64 {
+        let mut values: Vec<f64> = self.render.ambient.to_f64().to_vec();
+        for l in &self.lights {
+            values.extend(l.color.to_f64());
+            values.extend(l.attenuation.k);
+            values.extend(l.cone.map(|c| c.exponent));
+        }
+        for m in &self.materials {
+            for c in [m.ka, m.kd, m.ks, m.emission] {
+                values.extend(c.to_f64());
+            }
+            values.push(m.shininess);
+        }
+        values.iter().filter(|v| v.abs() > f64::from(f32::MAX)).count() as u64
+    }
+
     /// The scene file and every mesh it reads: what an output must not
     /// overwrite.
     pub fn input_files(&self) -> impl Iterator<Item = &Path> {

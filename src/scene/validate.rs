@@ -28,6 +28,13 @@ pub const MAX_COORDINATE: f64 = 1e15;
 /// Default samples for an area light.
 const AREA_SAMPLES: u32 = 16;
 
+/// Two directions whose angle has a sine below this count as parallel.
+/// Coordinates written in decimal carry rounding errors near 1e-16
+/// relative, so an exact test would let that noise decide, say, a
+/// camera's roll; 1e-6 (0.2 arc seconds) is far above that noise and far
+/// below any angle a scene means.
+pub const PARALLEL_SIN: f64 = 1e-6;
+
 /// Where a value came from, for error messages.
 struct Ctx<'a> {
     file: &'a Path,
@@ -76,6 +83,33 @@ fn non_negative(ctx: &Ctx, path: &[Step], v: &[f64]) -> Result<()> {
     } else {
         Err(ctx.err(path, "must be >= 0"))
     }
+}
+
+/// The unit vector along any finite non-zero `v`, subnormal ones included
+/// (scaled by its largest component first, so its length cannot
+/// underflow).
+fn direction_of(v: DVec3) -> Option<DVec3> {
+    let m = v.abs().max_element();
+    (m > 0.0 && m.is_finite()).then(|| (v / m).normalize())
+}
+
+/// Refuses `b` (at `path`) if it is zero or within [`PARALLEL_SIN`] of
+/// parallel to `a` (`what` names `a` in the message).
+fn not_parallel(ctx: &Ctx, path: &[Step], a: DVec3, b: DVec3, what: &str) -> Result<()> {
+    let (Some(a), Some(b)) = (direction_of(a), direction_of(b)) else {
+        return Err(ctx.err(path, format!("must be non-zero and not parallel to {what}")));
+    };
+    let sin = a.cross(b).length();
+    if sin < PARALLEL_SIN {
+        return Err(ctx.err(
+            path,
+            format!(
+                "must not be parallel to {what}: the sine of the angle between them is \
+                 {sin:.1e}, below {PARALLEL_SIN:e}"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn unit(ctx: &Ctx, path: &[Step], v: [f64; 3]) -> Result<DVec3> {
@@ -185,14 +219,21 @@ fn camera(ctx: &Ctx, c: &CameraDef) -> Result<Camera> {
         }
     }
     let forward = DVec3::from(c.look_at) - DVec3::from(c.eye);
-    let Some(forward) = forward.try_normalize() else {
+    if forward == DVec3::ZERO {
         return Err(ctx.err(&p("look_at"), "must differ from eye"));
-    };
-    if forward.cross(DVec3::from(c.up)).try_normalize().is_none() {
+    }
+    // The camera normalizes in plain f64: a difference of subnormal length
+    // would give it no direction.
+    let Some(forward) = forward.try_normalize() else {
         return Err(ctx.err(
-            &p("up"),
-            "must be non-zero and not parallel to the view direction",
+            &p("look_at"),
+            "must be farther from eye: their distance underflows f64",
         ));
+    };
+    let up = DVec3::from(c.up);
+    not_parallel(ctx, &p("up"), forward, up, "the view direction")?;
+    if forward.cross(up).try_normalize().is_none() {
+        return Err(ctx.err(&p("up"), "is too small: its length underflows f64"));
     }
     Ok(Camera {
         eye: c.eye.into(),
@@ -333,9 +374,13 @@ fn light(ctx: &Ctx, i: usize, l: &LightDef) -> Result<Light<f64>> {
             let corner = need3("corner", l.corner)?;
             let eu = need3("edge_u", l.edge_u)?;
             let ev = need3("edge_v", l.edge_v)?;
-            if DVec3::from(eu).cross(DVec3::from(ev)).length() == 0.0 {
-                return Err(ctx.err(&p("edge_v"), "edges must be non-zero and not parallel"));
-            }
+            not_parallel(
+                ctx,
+                &p("edge_v"),
+                DVec3::from(eu),
+                DVec3::from(ev),
+                "edge_u",
+            )?;
             Emitter::Rect {
                 corner: V3::of(corner),
                 edge_u: V3::of(eu),
