@@ -20,6 +20,7 @@ pub mod geometry;
 pub mod light;
 pub mod lighting;
 pub mod oracle;
+pub mod os;
 pub mod pipeline;
 pub mod plan;
 pub mod raster;

@@ -1,5 +1,7 @@
 //! The `phongref` command line: a thin layer over the library.
 
+#![deny(unsafe_code)]
+
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -275,13 +277,8 @@ fn main() -> ExitCode {
     // A file-size limit (`ulimit -f`) would kill the process mid-write with
     // SIGXFSZ; ignored, the write fails with EFBIG instead, which is an I/O
     // error like any other: the temporary file is removed, exit status 2.
-    #[cfg(target_os = "linux")]
-    // SAFETY: setting the dispositions of SIGPIPE and SIGXFSZ before any
-    // thread starts has no other effect.
-    unsafe {
-        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
-        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
-    }
+    phongref::os::restore_default_sigpipe();
+    phongref::os::ignore_sigxfsz();
     let cli = Cli::parse_from(arguments());
     let result = match cli.command {
         Command::Render(args) => render(args).map(|()| ExitCode::SUCCESS),

@@ -964,30 +964,15 @@ fn sort_far_to_near<T: Copy>(s: &mut [T], key: impl Fn(&T) -> f32) {
 }
 
 /// Moves `v` into memory backed by huge pages where the OS offers them on
-/// request (Linux transparent huge pages in `madvise` mode): incoherent
-/// rays touch nodes and blocks all over tens of megabytes, and with 4 KiB
-/// pages nearly every access would also miss the TLB.
+/// request ([`crate::os::advise_huge_pages`]): incoherent rays touch nodes
+/// and blocks all over tens of megabytes, and with 4 KiB pages nearly
+/// every access would also miss the TLB.
 fn rehouse<T: Copy>(v: Vec<T>) -> Vec<T> {
-    const HUGE: usize = 2 << 20;
-    let bytes = std::mem::size_of_val(v.as_slice());
-    if bytes < 2 * HUGE {
+    if std::mem::size_of_val(v.as_slice()) < 2 * crate::os::HUGE_PAGE {
         return v;
     }
     let mut out: Vec<T> = Vec::with_capacity(v.len());
-    #[cfg(target_os = "linux")]
-    {
-        // The aligned interior of the fresh, untouched allocation; the
-        // advice only changes how its pages are backed.
-        let start = out.as_ptr() as usize;
-        let lo = start.next_multiple_of(HUGE);
-        let hi = (start + bytes) / HUGE * HUGE;
-        if hi > lo {
-            // SAFETY: the range lies within our own allocation.
-            unsafe {
-                libc::madvise(lo as *mut libc::c_void, hi - lo, libc::MADV_HUGEPAGE);
-            }
-        }
-    }
+    crate::os::advise_huge_pages(&mut out.spare_capacity_mut()[..v.len()]);
     out.extend_from_slice(&v);
     out
 }
