@@ -1,6 +1,10 @@
-//! The accelerator: a wide BVH over the triangles ([`wide`]) and an obvhs
+//! The accelerator: a wide BVH over the triangles (`wide`) and an obvhs
 //! CWBVH over analytic spheres, with closest-hit and any-hit queries whose
 //! answers are decided by primitive tests in `f64`.
+//!
+//! Promise: [`Accel`]'s answers are those of an all-f64 traversal, whatever
+//! the CPU, the thread count, or whether a ray is traced alone or in a
+//! packet.
 //!
 //! Traversal is single precision; boxes are padded so that the f32
 //! rounding of a ray cannot cull a primitive the f64 ray hits, and the f32
@@ -15,10 +19,13 @@ use obvhs::aabb::Aabb;
 use obvhs::cwbvh::{builder::build_cwbvh, CwBvh};
 use obvhs::BvhBuildParams;
 
-pub mod wide;
+pub(crate) mod wide;
 
-use wide::Prep;
-pub use wide::{BuildParams, Ray32, Wide};
+#[cfg(test)]
+mod tests;
+
+pub use wide::Ray32;
+use wide::{BuildParams, Wide, PACKET};
 
 use crate::geometry::{Geometry, Sphere, Triangle};
 
@@ -84,6 +91,11 @@ impl Ray64 {
 
     /// Watertight ray/triangle test: `(t, barycentrics)` for `t` in
     /// (`t_min`, `t_max`). Degenerate triangles never hit.
+    ///
+    /// The algorithm of the f32 kernels' test (`wide/watertight.rs`), in
+    /// f64, but not that function: sharing it would change answers (this
+    /// test rounds the shear unfused and divides before its range test;
+    /// that file says more).
     pub fn triangle(&self, tri: &[DVec3; 3], t_min: f64, t_max: f64) -> Option<(f64, [f64; 3])> {
         let s = self.shear;
         let rel = tri.map(|p| p - self.origin);
@@ -130,21 +142,23 @@ impl Ray64 {
 }
 
 /// The BVH over a [`Geometry`]: an 8-wide BVH over the triangles (the
-/// fast path, [`Wide`]) and an obvhs CWBVH over the analytic spheres.
+/// fast path) and an obvhs CWBVH over the analytic spheres.
 ///
 /// Queries run the f32 traversal with a conservative watertight triangle
-/// test (every triangle the exact ray might hit is a candidate, see
-/// [`wide`]) and decide each candidate with the exact f64 test of
-/// [`Ray64`], so the answers are those of an all-f64 traversal: f32
-/// rounding neither loses nor invents a hit, and the hit's `t` and
-/// barycentrics are f64.
+/// test (every triangle the exact ray might hit is a candidate) and decide
+/// each candidate with the exact f64 test of [`Ray64`], so the answers are
+/// those of an all-f64 traversal: f32 rounding neither loses nor invents
+/// a hit, and the hit's `t` and barycentrics are f64.
 pub struct Accel {
     wide: Wide,
     spheres: CwBvh,
     triangles: usize,
-    pad: f32,
     reach: f32,
 }
+
+/// A shadow query: the ray, its range (`t_min`, `t_max`), and the
+/// primitive that must not count (the surface the ray leaves).
+pub(crate) type Query = (Ray64, f64, f64, Option<Prim>);
 
 /// Pads an f64 box to an f32 one that surely contains it.
 fn padded(min: DVec3, max: DVec3, pad: f32) -> Aabb {
@@ -171,11 +185,6 @@ impl Accel {
     /// range, and the conservative triangle test uses it for its error
     /// bounds.
     pub fn build(geometry: &Geometry, reach: f64) -> Accel {
-        Self::build_with(geometry, reach, &BuildParams::default())
-    }
-
-    /// [`Accel::build`] with explicit wide-BVH build parameters.
-    pub fn build_with(geometry: &Geometry, reach: f64, params: &BuildParams) -> Accel {
         let extent = geometry
             .triangles
             .iter()
@@ -208,22 +217,109 @@ impl Accel {
             )
         };
         Accel {
-            wide: Wide::build(&tris, &boxes, params),
+            wide: Wide::build(&tris, &boxes, &BuildParams::default()),
             spheres,
             triangles: geometry.triangles.len(),
-            pad,
             reach: extent as f32,
         }
     }
 
-    /// The triangles' wide BVH, for single-precision queries.
-    pub fn triangles(&self) -> &Wide {
+    /// The triangles' wide BVH.
+    #[cfg(test)]
+    pub(crate) fn triangles(&self) -> &Wide {
         &self.wide
     }
 
     /// How many triangles the BVH holds.
-    pub fn triangle_count(&self) -> usize {
+    pub(crate) fn triangle_count(&self) -> usize {
         self.triangles
+    }
+
+    /// The nearest hit with `t` in (`t_min`, `t_max`).
+    pub fn closest(&self, g: &Geometry, ray: &Ray64, t_min: f64, t_max: f64) -> Option<Hit> {
+        let mut out = [None];
+        self.closest_packet(g, &[(*ray, t_min, t_max)], &mut out);
+        out[0]
+    }
+
+    /// [`Accel::closest`] of up to eight rays `(ray, t_min, t_max)`, traced
+    /// together (fastest for rays that go the same way, as camera rays of
+    /// neighbouring pixels do): `out[l]` is what [`Accel::closest`] answers
+    /// for `rays[l]`, whatever the order in which the candidates were met.
+    pub(crate) fn closest_packet(
+        &self,
+        g: &Geometry,
+        rays: &[(Ray64, f64, f64)],
+        out: &mut [Option<Hit>],
+    ) {
+        assert!(
+            rays.len() <= PACKET && rays.len() == out.len(),
+            "one result per ray"
+        );
+        out.fill(None);
+        if self.triangles > 0 && !rays.is_empty() {
+            let (r32, slack) = self.f32_rays(rays.iter().map(|&(r, t0, t1)| (r, t0, t1)));
+            let accept = |l: usize, id: u32, _| {
+                let (ray, t_min, t_max) = &rays[l];
+                out[l] = Some(nearer_triangle(g, ray, *t_min, *t_max, out[l], id)?);
+                out[l].map(|h| widen(h.t, slack[l]))
+            };
+            let mut unused = [None; PACKET];
+            let n = rays.len();
+            let reach = Some(self.reach);
+            self.wide
+                .closest_packet_with::<true>(&r32[..n], reach, accept, &mut unused[..n]);
+        }
+        for ((ray, t_min, t_max), best) in rays.iter().zip(out.iter_mut()) {
+            self.nearer_sphere(g, ray, *t_min, *t_max, best);
+        }
+    }
+
+    /// True if anything other than `skip` lies at `t` in (`t_min`, `t_max`).
+    pub fn occluded(
+        &self,
+        g: &Geometry,
+        ray: &Ray64,
+        t_min: f64,
+        t_max: f64,
+        skip: Option<Prim>,
+    ) -> bool {
+        self.occluded_packet(g, &[(*ray, t_min, t_max, skip)]) != 0
+    }
+
+    /// [`Accel::occluded`] of up to eight queries traced together (fastest
+    /// for rays that go the same way): bit `l` of the answer is query
+    /// `l`'s.
+    pub(crate) fn occluded_packet(&self, g: &Geometry, queries: &[Query]) -> u32 {
+        let n = queries.len();
+        assert!(n <= PACKET, "at most a packet of queries");
+        let mut mask = 0;
+        if self.triangles > 0 && n > 0 {
+            let (r32, _) = self.f32_rays(queries.iter().map(|&(r, t0, t1, _)| (r, t0, t1)));
+            let blocks = |l: usize, id, _| triangle_blocks(g, &queries[l], id);
+            mask = self
+                .wide
+                .occluded_packet_with::<true>(&r32[..n], Some(self.reach), blocks);
+        }
+        mask | wide::lane_mask(n, |l| {
+            mask & (1 << l) == 0 && self.sphere_blocks(g, &queries[l])
+        })
+    }
+
+    /// The f32 rays of `rays` (at most [`PACKET`]) for the conservative
+    /// traversal over their ranges, widened by the slack of their f32
+    /// distances, and those slacks.
+    #[inline]
+    fn f32_rays(
+        &self,
+        rays: impl Iterator<Item = (Ray64, f64, f64)>,
+    ) -> ([Ray32; PACKET], [f32; PACKET]) {
+        let mut r32 = [Ray32::default(); PACKET];
+        let mut slack = [0.0; PACKET];
+        for (l, (ray, t_min, t_max)) in rays.enumerate() {
+            (r32[l], slack[l]) = self.f32_ray(&ray, t_min, t_max);
+        }
+        (r32, slack)
     }
 
     /// The f32 ray of `ray` for the conservative traversal over
@@ -241,70 +337,6 @@ impl Accel {
             tmax: widen(t_max, slack),
         };
         (r, slack)
-    }
-
-    /// [`Accel::f32_ray`] prepared for the conservative test.
-    #[inline]
-    fn prep(&self, ray: &Ray64, t_min: f64, t_max: f64) -> (Prep, f32) {
-        let (r, slack) = self.f32_ray(ray, t_min, t_max);
-        (Prep::new(&r).with_error(self.reach), slack)
-    }
-
-    /// The nearest hit with `t` in (`t_min`, `t_max`).
-    pub fn closest(&self, g: &Geometry, ray: &Ray64, t_min: f64, t_max: f64) -> Option<Hit> {
-        let mut best: Option<Hit> = None;
-        if self.triangles > 0 {
-            let (p, slack) = self.prep(ray, t_min, t_max);
-            self.wide.closest_with::<true>(&p, |id, _| {
-                best = Some(nearer_triangle(g, ray, t_min, t_max, best, id)?);
-                best.map(|h| widen(h.t, slack))
-            });
-        }
-        self.nearer_sphere(g, ray, t_min, t_max, &mut best);
-        best
-    }
-
-    /// [`Accel::closest`] of up to [`wide::PACKET`] rays `(ray, t_min,
-    /// t_max)`, traced together (fastest for rays that go the same way, as
-    /// camera rays of neighbouring pixels do): `out[l]` is what
-    /// [`Accel::closest`] answers for `rays[l]`, whatever the order in
-    /// which the candidates were met.
-    pub fn closest_packet(
-        &self,
-        g: &Geometry,
-        rays: &[(Ray64, f64, f64)],
-        out: &mut [Option<Hit>],
-    ) {
-        assert!(
-            rays.len() <= wide::PACKET && rays.len() == out.len(),
-            "one result per ray"
-        );
-        out.fill(None);
-        if rays.is_empty() {
-            return;
-        }
-        if self.triangles > 0 {
-            let lanes: [(Ray32, f32); wide::PACKET] = std::array::from_fn(|l| {
-                let (ray, t_min, t_max) = &rays[l.min(rays.len() - 1)];
-                self.f32_ray(ray, *t_min, *t_max)
-            });
-            let r32: [Ray32; wide::PACKET] = std::array::from_fn(|l| lanes[l].0);
-            let mut unused = [None; wide::PACKET];
-            let accept = |l: usize, id: u32, _| {
-                let (ray, t_min, t_max) = &rays[l];
-                out[l] = Some(nearer_triangle(g, ray, *t_min, *t_max, out[l], id)?);
-                out[l].map(|h| widen(h.t, lanes[l].1))
-            };
-            self.wide.closest_packet_with::<true>(
-                &r32[..rays.len()],
-                Some(self.reach),
-                accept,
-                &mut unused[..rays.len()],
-            );
-        }
-        for ((ray, t_min, t_max), best) in rays.iter().zip(out.iter_mut()) {
-            self.nearer_sphere(g, ray, *t_min, *t_max, best);
-        }
     }
 
     /// Replaces `best` by the nearest sphere hit nearer than it.
@@ -339,73 +371,15 @@ impl Accel {
             });
     }
 
-    /// True if anything other than `skip` lies at `t` in (`t_min`, `t_max`).
-    pub fn occluded(
-        &self,
-        g: &Geometry,
-        ray: &Ray64,
-        t_min: f64,
-        t_max: f64,
-        skip: Option<Prim>,
-    ) -> bool {
-        if self.triangles > 0 {
-            let (p, _) = self.prep(ray, t_min, t_max);
-            let blocks = |id, _| triangle_blocks(g, ray, t_min, t_max, skip, id);
-            if self.wide.occluded_with::<true>(&p, blocks) {
-                return true;
-            }
-        }
-        self.sphere_blocks(g, ray, t_min, t_max, skip)
-    }
-
-    /// [`Accel::occluded`] of up to [`wide::PACKET`] queries `(ray, t_min,
-    /// t_max, skip)` traced together (fastest for rays that go the same
-    /// way): bit `l` of the answer is query `l`'s.
-    pub fn occluded_packet(
-        &self,
-        g: &Geometry,
-        queries: &[(Ray64, f64, f64, Option<Prim>)],
-    ) -> u32 {
-        let n = queries.len();
-        assert!(n <= wide::PACKET, "at most a packet of queries");
-        let mut mask = 0;
-        if self.triangles > 0 && n > 0 {
-            let r32: [Ray32; wide::PACKET] = std::array::from_fn(|l| {
-                let (ray, t_min, t_max, _) = &queries[l.min(n - 1)];
-                self.f32_ray(ray, *t_min, *t_max).0
-            });
-            let blocks = |l: usize, id, _| {
-                let (ray, t_min, t_max, skip) = &queries[l];
-                triangle_blocks(g, ray, *t_min, *t_max, *skip, id)
-            };
-            mask = self
-                .wide
-                .occluded_packet_with::<true>(&r32[..n], Some(self.reach), blocks);
-        }
-        for (l, (ray, t_min, t_max, skip)) in queries.iter().enumerate() {
-            if mask & (1 << l) == 0 && self.sphere_blocks(g, ray, *t_min, *t_max, *skip) {
-                mask |= 1 << l;
-            }
-        }
-        mask
-    }
-
-    /// True if a sphere other than `skip` lies along `ray` in (`t_min`,
-    /// `t_max`).
-    fn sphere_blocks(
-        &self,
-        g: &Geometry,
-        ray: &Ray64,
-        t_min: f64,
-        t_max: f64,
-        skip: Option<Prim>,
-    ) -> bool {
+    /// True if a sphere other than the query's `skip` lies along its ray in
+    /// its range.
+    fn sphere_blocks(&self, g: &Geometry, &(ray, t_min, t_max, skip): &Query) -> bool {
         if self.spheres.nodes.is_empty() {
             return false;
         }
         let miss = self
             .spheres
-            .ray_traverse_miss(sphere_ray(ray, t_max), |_, id| {
+            .ray_traverse_miss(sphere_ray(&ray, t_max), |_, id| {
                 let i = self.spheres.primitive_indices[id];
                 if Some(Prim::Sphere(i)) == skip {
                     return f32::INFINITY;
@@ -417,23 +391,11 @@ impl Accel {
             });
         !miss
     }
-
-    /// The box padding used, in world units.
-    pub fn padding(&self) -> f32 {
-        self.pad
-    }
 }
 
-/// True if triangle `id`, unless it is `skip`, lies along `ray` in
-/// (`t_min`, `t_max`) by the exact test.
-fn triangle_blocks(
-    g: &Geometry,
-    ray: &Ray64,
-    t_min: f64,
-    t_max: f64,
-    skip: Option<Prim>,
-    id: u32,
-) -> bool {
+/// True if triangle `id`, unless it is the query's `skip`, lies along its
+/// ray in its range by the exact test.
+fn triangle_blocks(g: &Geometry, &(ray, t_min, t_max, skip): &Query, id: u32) -> bool {
     Some(Prim::Triangle(id)) != skip
         && ray
             .triangle(&g.triangles[id as usize].p, t_min, t_max)
@@ -502,7 +464,7 @@ const SPHERE_RAY_BACKSTEP: f64 = 2e-4;
 /// f64: moves `p` off the surface along the unit geometric normal `n` (on
 /// the side the new ray leaves toward) by a fixed number of ulps of `p`, or
 /// by a tiny absolute step near the origin where ulps vanish.
-pub fn offset_origin(p: DVec3, n: DVec3) -> DVec3 {
+pub(crate) fn offset_origin(p: DVec3, n: DVec3) -> DVec3 {
     const ORIGIN: f64 = 1.0 / 32.0;
     const FLOAT_SCALE: f64 = 1.0 / (1u64 << 45) as f64;
     const INT_SCALE: f64 = 256.0;

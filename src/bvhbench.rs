@@ -8,253 +8,29 @@
 //! backend sees the same rays in the same order, split into the same chunks
 //! over the same threads, so only the traversal differs.
 
-use std::path::Path;
 use std::time::Instant;
 
-use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::accel::Ray32;
 use crate::error::{Error, Result};
 
+// A C library's FFI.
 #[cfg(feature = "embree")]
+#[allow(unsafe_code)]
 mod embree;
+mod mesh;
 mod peers;
+mod workload;
 
-pub use peers::geometry;
-
-/// A triangle mesh in single precision, as the benchmark traces it.
-#[derive(Clone, Debug, Default)]
-pub struct Mesh {
-    /// Vertex positions.
-    pub positions: Vec<[f32; 3]>,
-    /// Three vertex indices per triangle.
-    pub indices: Vec<[u32; 3]>,
-}
-
-impl Mesh {
-    /// Loads an OBJ, fan-triangulating its polygons (all objects merged).
-    pub fn load_obj(path: &Path) -> Result<Mesh> {
-        if !path.exists() {
-            return Err(Error::in_file(path, "no such mesh file"));
-        }
-        if !path.is_file() {
-            return Err(Error::in_file(path, "not a regular file"));
-        }
-        let options = tobj::LoadOptions {
-            triangulate: true,
-            single_index: true,
-            ignore_points: true,
-            ignore_lines: true,
-        };
-        let (models, _materials) = tobj::load_obj(path, &options)
-            .map_err(|e| Error::in_file(path, format!("cannot read OBJ: {e}")))?;
-        let mut mesh = Mesh::default();
-        for model in models {
-            let m = model.mesh;
-            let base = mesh.positions.len() as u32;
-            mesh.positions.extend(
-                m.positions
-                    .chunks_exact(3)
-                    .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32]),
-            );
-            mesh.indices.extend(
-                m.indices
-                    .chunks_exact(3)
-                    .map(|t| [t[0] + base, t[1] + base, t[2] + base]),
-            );
-        }
-        if mesh.indices.is_empty() {
-            return Err(Error::in_file(path, "the OBJ has no faces"));
-        }
-        Ok(mesh)
-    }
-
-    /// Builds a mesh from a renderer triangle mesh (rounded to f32).
-    pub fn from_trimesh(m: &crate::scene::TriMesh) -> Mesh {
-        Mesh {
-            positions: m.positions.iter().map(|p| p.as_vec3().to_array()).collect(),
-            indices: m.indices.clone(),
-        }
-    }
-
-    /// Number of triangles.
-    pub fn len(&self) -> usize {
-        self.indices.len()
-    }
-
-    /// True if there are no triangles.
-    pub fn is_empty(&self) -> bool {
-        self.indices.is_empty()
-    }
-
-    /// The three corners of triangle `i`.
-    pub fn triangle(&self, i: usize) -> [Vec3; 3] {
-        self.indices[i].map(|k| Vec3::from(self.positions[k as usize]))
-    }
-
-    /// The bounding box of the referenced vertices.
-    pub fn bounds(&self) -> (Vec3, Vec3) {
-        self.indices
-            .iter()
-            .flatten()
-            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &k| {
-                let p = Vec3::from(self.positions[k as usize]);
-                (lo.min(p), hi.max(p))
-            })
-    }
-}
-
-/// The scene frame the workloads are defined in: box, centre, radius.
-#[derive(Clone, Copy, Debug)]
-pub struct Frame {
-    /// Box minimum.
-    pub bmin: Vec3,
-    /// Box maximum.
-    pub bmax: Vec3,
-    /// Centre, `(bmin + bmax) / 2`.
-    pub c: Vec3,
-    /// Radius, `|bmax - bmin| / 2`.
-    pub r: f32,
-}
-
-impl Frame {
-    /// The frame of `mesh`.
-    pub fn of(mesh: &Mesh) -> Frame {
-        let (bmin, bmax) = mesh.bounds();
-        Frame {
-            bmin,
-            bmax,
-            c: (bmin + bmax) / 2.0,
-            r: (bmax - bmin).length() / 2.0,
-        }
-    }
-
-    /// The camera position.
-    pub fn eye(&self) -> Vec3 {
-        self.c + self.r * Vec3::new(0.0, 0.3, 2.5)
-    }
-
-    /// The point light of the shadow workload.
-    pub fn light(&self) -> Vec3 {
-        self.c + self.r * Vec3::new(1.5, 2.5, 1.5)
-    }
-
-    /// The largest coordinate magnitude of any ray origin or vertex.
-    pub fn reach(&self) -> f32 {
-        [self.bmin, self.bmax, self.eye(), self.light()]
-            .iter()
-            .fold(0.0, |m, p| m.max(p.abs().max_element()))
-    }
-}
-
-/// Image size of the primary workload (square).
-pub const RESOLUTION: u32 = 1024;
-
-/// Rays in the incoherent workload.
-pub const INCOHERENT_RAYS: usize = 1 << 20;
-
-fn ray(o: Vec3, d: Vec3, tmin: f32, tmax: f32) -> Ray32 {
-    Ray32 {
-        origin: o.to_array(),
-        dir: d.to_array(),
-        tmin,
-        tmax,
-    }
-}
-
-/// The camera ray through the centre of pixel (`i`, `j`).
-pub fn primary_ray(f: &Frame, i: u32, j: u32) -> Ray32 {
-    let eye = f.eye();
-    let forward = (f.c - eye).normalize();
-    let right = forward.cross(Vec3::Y).normalize();
-    let up = right.cross(forward);
-    let n = RESOLUTION as f32;
-    let x = 2.0 * (i as f32 + 0.5) / n - 1.0;
-    let y = 1.0 - 2.0 * (j as f32 + 0.5) / n;
-    let s = 22.5f32.to_radians().tan();
-    let dir = (forward + x * s * right + y * s * up).normalize();
-    ray(eye, dir, 0.0, f32::INFINITY)
-}
-
-/// Tile edge of the order the primary rays are traced in: all backends get
-/// the rays tile by tile (8x8 pixels, tiles row-major), a common order that
-/// no backend is told about.
-pub const TILE: u32 = 8;
-
-/// Pixel (`i`, `j`) of the `k`-th ray in tile order.
-pub fn tile_pixel(k: u32) -> (u32, u32) {
-    let per_tile = TILE * TILE;
-    let tiles_x = RESOLUTION / TILE;
-    let (t, w) = (k / per_tile, k % per_tile);
-    (
-        (t % tiles_x) * TILE + w % TILE,
-        (t / tiles_x) * TILE + w / TILE,
-    )
-}
-
-/// The 1,048,576 primary rays, in tile order ([`tile_pixel`]).
-pub fn primary_rays(f: &Frame) -> Vec<Ray32> {
-    (0..RESOLUTION * RESOLUTION)
-        .map(|k| {
-            let (i, j) = tile_pixel(k);
-            primary_ray(f, i, j)
-        })
-        .collect()
-}
-
-/// The shadow rays: one from each primary hit (`t[k]` finite) toward the
-/// light, in the order of the primary rays.
-pub fn shadow_rays(f: &Frame, primary: &[Ray32], t: &[f32]) -> Vec<Ray32> {
-    let light = f.light();
-    primary
-        .iter()
-        .zip(t)
-        .filter(|(_, t)| t.is_finite())
-        .map(|(p, &t)| {
-            let o = Vec3::from(p.origin) + t * Vec3::from(p.dir);
-            let to = light - o;
-            let len = to.length();
-            ray(o, to.normalize(), 1e-4 * f.r, len * (1.0 - 1e-4))
-        })
-        .collect()
-}
-
-/// The linear congruential generator of the incoherent workload.
-pub struct Lcg(pub u32);
-
-impl Lcg {
-    /// The generator of ray `i`.
-    pub fn for_ray(i: u32) -> Lcg {
-        Lcg(0x9E37_79B9 ^ i.wrapping_mul(2_654_435_761))
-    }
-    /// The next uniform in [0, 1): the top 24 bits of the new state.
-    pub fn next_f32(&mut self) -> f32 {
-        self.0 = self.0.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
-        (self.0 >> 8) as f32 / (1u32 << 24) as f32
-    }
-}
-
-/// Incoherent ray `i`: a uniform direction from a uniform point of the box.
-pub fn incoherent_ray(f: &Frame, i: u32) -> Ray32 {
-    let mut g = Lcg::for_ray(i);
-    let z = 2.0 * g.next_f32() - 1.0;
-    let phi = 2.0 * std::f32::consts::PI * g.next_f32();
-    let size = f.bmax - f.bmin;
-    let ox = f.bmin.x + size.x * g.next_f32();
-    let oy = f.bmin.y + size.y * g.next_f32();
-    let oz = f.bmin.z + size.z * g.next_f32();
-    let s = (1.0 - z * z).sqrt();
-    let dir = Vec3::new(s * phi.cos(), s * phi.sin(), z);
-    ray(Vec3::new(ox, oy, oz), dir, 0.0, f32::INFINITY)
-}
-
-/// The 1,048,576 incoherent rays.
-pub fn incoherent_rays(f: &Frame) -> Vec<Ray32> {
-    (0..INCOHERENT_RAYS as u32)
-        .map(|i| incoherent_ray(f, i))
-        .collect()
-}
+pub use mesh::{icosphere, noisy_grid, Mesh};
+// For the accelerator's unit tests, which build on the benchmark's meshes.
+#[cfg(test)]
+pub(crate) use peers::geometry;
+pub use workload::{
+    incoherent_ray, incoherent_rays, primary_ray, primary_rays, shadow_rays, tile_pixel, Frame,
+    Lcg, Workloads, INCOHERENT_RAYS, RESOLUTION, TILE,
+};
 
 /// A traversal engine under test.
 pub trait Backend: Send + Sync {
@@ -288,19 +64,6 @@ pub const BACKENDS: &[&str] = &[
     #[cfg(feature = "embree")]
     "embree",
 ];
-
-/// What each backend is, for `--help` and the README.
-pub fn describe(name: &str) -> &'static str {
-    match name {
-        "cwbvh" => "the renderer's wide BVH (crate::accel::Wide) in f32: packets and streams",
-        "accel-f64" => "the renderer's Accel queries: conservative f32 packets/rays, f64 decisions",
-        "obvhs-cwbvh" => "plain obvhs CWBVH, its own triangle test, index indirection",
-        "bvh2" => "obvhs BVH2 (PLOC, reinsertion, collapse), its own triangle test",
-        "bvh-crate" => "the bvh crate (SAH binned BVH2, nearest-first iterator)",
-        "embree" => "Embree 3, RTC_BUILD_QUALITY_HIGH, rtcIntersect1/rtcOccluded1",
-        _ => "unknown",
-    }
-}
 
 /// Builds backend `name` over `mesh` on the current rayon pool (`threads`
 /// is its size, for libraries with their own pools).
@@ -380,40 +143,9 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// The rays of the three workloads for one mesh.
-pub struct Workloads {
-    /// The frame they are defined in.
-    pub frame: Frame,
-    /// Primary rays.
-    pub primary: Vec<Ray32>,
-    /// Shadow rays, the same for every backend: from the exact primary
-    /// hits (the f64 closest hit of each f32 primary ray, its `t` rounded
-    /// to f32), so that no backend's rounding moves another's origins.
-    pub shadow: Vec<Ray32>,
-    /// Incoherent rays.
-    pub incoherent: Vec<Ray32>,
-}
-
-impl Workloads {
-    /// The workloads of `mesh` (the exact primary hits are traced on the
-    /// current rayon pool).
-    pub fn new(mesh: &Mesh) -> Workloads {
-        let frame = Frame::of(mesh);
-        let primary = primary_rays(&frame);
-        let exact = peers::Renderer::build(mesh, frame.reach());
-        let (t, _) = time_closest(&exact, &primary);
-        Workloads {
-            shadow: shadow_rays(&frame, &primary, &t),
-            frame,
-            primary,
-            incoherent: incoherent_rays(&frame),
-        }
-    }
-}
-
 /// One run of the three workloads on `backend` on the current pool:
 /// seconds and hit counts per workload.
-pub fn sample(backend: &dyn Backend, w: &Workloads) -> ([f64; 3], [u64; 3]) {
+fn sample(backend: &dyn Backend, w: &Workloads) -> ([f64; 3], [u64; 3]) {
     let hits = |t: &[f32]| t.iter().filter(|t| t.is_finite()).count() as u64;
     let (t, p) = time_closest(backend, &w.primary);
     let primary = hits(&t);
@@ -424,7 +156,7 @@ pub fn sample(backend: &dyn Backend, w: &Workloads) -> ([f64; 3], [u64; 3]) {
 }
 
 /// The median throughputs of several [`sample`]s.
-pub fn summarize(w: &Workloads, samples: &[([f64; 3], [u64; 3])]) -> Measured {
+fn summarize(w: &Workloads, samples: &[([f64; 3], [u64; 3])]) -> Measured {
     let median_of = |k: usize| median(samples.iter().map(|s| s.0[k]).collect());
     let mrays = |n: usize, s: f64| n as f64 / s / 1e6;
     Measured {
@@ -433,13 +165,6 @@ pub fn summarize(w: &Workloads, samples: &[([f64; 3], [u64; 3])]) -> Measured {
         incoherent_mrays: mrays(w.incoherent.len(), median_of(2)),
         counts: samples.last().map_or([0; 3], |s| s.1),
     }
-}
-
-/// Runs the three workloads on `backend`, `reps` times each on the current
-/// pool, and reports the median throughputs.
-pub fn measure(backend: &dyn Backend, w: &Workloads, reps: usize) -> Measured {
-    let samples: Vec<_> = (0..reps.max(1)).map(|_| sample(backend, w)).collect();
-    summarize(w, &samples)
 }
 
 /// Throughputs (Mrays/s) and hit counts of one measurement.
@@ -468,7 +193,7 @@ pub fn agreement(counts: [u64; 3], reference: [u64; 3]) -> ([f64; 3], bool) {
 }
 
 /// Runs on a new pool of `threads` workers.
-pub fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> Result<T> {
+fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> Result<T> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -477,7 +202,7 @@ pub fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> Resu
 }
 
 /// Builds `name` on `threads` threads, returning it with the build seconds.
-pub fn timed_build(name: &str, mesh: &Mesh, threads: usize) -> Result<(Box<dyn Backend>, f64)> {
+fn timed_build(name: &str, mesh: &Mesh, threads: usize) -> Result<(Box<dyn Backend>, f64)> {
     on_threads(threads, || {
         let start = Instant::now();
         build(name, mesh, threads).map(|b| (b, start.elapsed().as_secs_f64()))
@@ -680,41 +405,4 @@ pub fn table(rows: &[Row]) -> String {
         }
     }
     s
-}
-
-/// A closed unit icosphere of `20 * 4^levels` triangles (shared vertices):
-/// the procedural mesh of the tests and benches.
-pub fn icosphere(levels: u32) -> Mesh {
-    let m = crate::scene::shapes::sphere(
-        glam::DVec3::ZERO,
-        1.0,
-        crate::scene::Tessellation::Ico {
-            subdivisions: levels,
-        },
-    );
-    Mesh::from_trimesh(&m)
-}
-
-/// An `n` x `n` grid of quads (two triangles each) over [-1, 1]^2 in the
-/// xz plane, heights jittered by a fixed LCG: a terrain-like open mesh.
-pub fn noisy_grid(n: u32) -> Mesh {
-    let mut g = Lcg(12345);
-    let mut positions = Vec::with_capacity(((n + 1) * (n + 1)) as usize);
-    for j in 0..=n {
-        for i in 0..=n {
-            let x = 2.0 * i as f32 / n as f32 - 1.0;
-            let z = 2.0 * j as f32 / n as f32 - 1.0;
-            let y = 0.2 * (3.0 * x).sin() * (2.0 * z).cos() + 0.02 * g.next_f32();
-            positions.push([x, y, z]);
-        }
-    }
-    let at = |i: u32, j: u32| j * (n + 1) + i;
-    let mut indices = Vec::with_capacity(2 * (n * n) as usize);
-    for j in 0..n {
-        for i in 0..n {
-            indices.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
-            indices.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
-        }
-    }
-    Mesh { positions, indices }
 }

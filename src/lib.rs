@@ -9,6 +9,10 @@
 //! the one equation in [`lighting`].
 
 #![warn(missing_docs)]
+// Unsafe by exception: only the SIMD kernels (`accel::wide::simd`), the
+// Embree binding (`bvhbench::embree`) and the OS calls (`os`) allow it.
+#![deny(unsafe_code)]
+#![deny(unsafe_op_in_unsafe_fn)]
 
 pub mod accel;
 pub mod bvhbench;
@@ -20,6 +24,7 @@ pub mod geometry;
 pub mod light;
 pub mod lighting;
 pub mod oracle;
+#[allow(unsafe_code)]
 pub mod os;
 pub mod pipeline;
 pub mod plan;

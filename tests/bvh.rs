@@ -1,10 +1,10 @@
-//! The BVH benchmark's workloads, its backends' agreement, and the fast
-//! path's guarantees: watertight, closest hit = brute force, any hit with
-//! exclusion = brute force.
+//! The BVH benchmark from outside: its workloads follow the definition,
+//! its backends agree, and the command line reports as documented. (The
+//! fast path's own guarantees are unit tests of `accel`.)
 
 use approx::assert_abs_diff_eq;
 use glam::{DVec3, Vec3};
-use phongref::accel::{Accel, Prim, Ray32, Ray64};
+use phongref::accel::Ray32;
 use phongref::bvhbench::{self, Backend, Frame, Lcg, Mesh};
 
 /// The mesh of most tests: a closed icosphere (1280 triangles).
@@ -125,144 +125,6 @@ fn backends_agree_on_procedural_meshes() {
     }
 }
 
-/// Rays from outside aimed exactly at every vertex and every edge midpoint
-/// of the closed icosphere, from roughly above the point (a ray at a point
-/// on the silhouette may graze past it, legitimately).
-fn rays_at_vertices_and_edges(mesh: &Mesh) -> Vec<(DVec3, DVec3)> {
-    let mut targets = vec![];
-    for tri in &mesh.indices {
-        for k in 0..3 {
-            let a = Vec3::from(mesh.positions[tri[k] as usize]).as_dvec3();
-            let b = Vec3::from(mesh.positions[tri[(k + 1) % 3] as usize]).as_dvec3();
-            targets.push(a);
-            targets.push((a + b) / 2.0);
-        }
-    }
-    let mut g = Lcg(7);
-    targets
-        .into_iter()
-        .map(|t| {
-            let jitter = DVec3::new(
-                g.next_f32() as f64 - 0.5,
-                g.next_f32() as f64 - 0.5,
-                g.next_f32() as f64 - 0.5,
-            );
-            let o = t.normalize() * 3.0 + jitter;
-            (o, (t - o).normalize())
-        })
-        .collect()
-}
-
-#[test]
-fn fast_path_is_watertight_on_a_closed_mesh() {
-    let mesh = sphere();
-    let g = bvhbench::geometry(&mesh);
-    let accel = Accel::build(&g, 5.0);
-    let wide = accel.triangles();
-    let mut misses = [0; 5];
-    for (o, d) in rays_at_vertices_and_edges(&mesh) {
-        let r32 = Ray32 {
-            origin: o.as_vec3().to_array(),
-            dir: d.as_vec3().to_array(),
-            tmin: 0.0,
-            tmax: f32::INFINITY,
-        };
-        misses[0] += wide.closest(&r32).is_none() as u32;
-        misses[1] += wide.closest_scalar(&r32).is_none() as u32;
-        misses[2] += !wide.occluded(&r32) as u32;
-        misses[3] += !wide.occluded_scalar(&r32) as u32;
-        let ray = Ray64::new(o, d);
-        misses[4] += accel.closest(&g, &ray, 0.0, f64::INFINITY).is_none() as u32;
-    }
-    assert_eq!(
-        misses, [0; 5],
-        "f32 closest (AVX2, scalar), f32 any hit (AVX2, scalar), f64 closest"
-    );
-}
-
-fn random_rays(n: usize, seed: u32) -> Vec<Ray64> {
-    let mut g = Lcg(seed);
-    let mut u = || 2.0 * g.next_f32() as f64 - 1.0;
-    (0..n)
-        .map(|_| {
-            let o = DVec3::new(u(), u(), u()) * 1.5;
-            let d = DVec3::new(u(), u(), u()).normalize();
-            Ray64::new(o, d)
-        })
-        .collect()
-}
-
-#[test]
-fn closest_hit_equals_brute_force() {
-    for mesh in [sphere(), bvhbench::noisy_grid(24)] {
-        let g = bvhbench::geometry(&mesh);
-        let accel = Accel::build(&g, 2.0);
-        for ray in random_rays(4000, 99) {
-            let brute = g
-                .triangles
-                .iter()
-                .filter_map(|t| ray.triangle(&t.p, 0.0, f64::INFINITY))
-                .map(|(t, _)| t)
-                .fold(f64::INFINITY, f64::min);
-            let hit = accel.closest(&g, &ray, 0.0, f64::INFINITY);
-            match hit {
-                None => assert!(brute.is_infinite(), "missed a hit at {brute}"),
-                Some(h) => {
-                    assert_eq!(h.t, brute);
-                    let Prim::Triangle(i) = h.prim else {
-                        panic!("not a triangle")
-                    };
-                    let again = ray.triangle(&g.triangles[i as usize].p, 0.0, f64::INFINITY);
-                    assert_eq!(again.map(|x| x.0), Some(h.t));
-                }
-            }
-            // The f32 fast path, AVX2 and portable, to f32 accuracy.
-            let r32 = Ray32 {
-                origin: ray.origin.as_vec3().to_array(),
-                dir: ray.dir.as_vec3().to_array(),
-                tmin: 0.0,
-                tmax: f32::INFINITY,
-            };
-            let wide = accel.triangles();
-            for t32 in [wide.closest(&r32), wide.closest_scalar(&r32)] {
-                match t32 {
-                    Some((t, _)) => assert_abs_diff_eq!(t as f64, brute, epsilon = 1e-4),
-                    None => assert!(brute.is_infinite(), "f32 missed a hit at {brute}"),
-                }
-            }
-        }
-    }
-}
-
-#[test]
-fn any_hit_with_exclusion_equals_brute_force() {
-    let mesh = bvhbench::noisy_grid(24);
-    let g = bvhbench::geometry(&mesh);
-    let accel = Accel::build(&g, 2.0);
-    for (k, ray) in random_rays(4000, 5).into_iter().enumerate() {
-        let t_max = 0.5 + (k % 7) as f64 * 0.3;
-        let skip = (k % 3 == 0).then_some(Prim::Triangle((k % g.triangles.len()) as u32));
-        let brute = g.triangles.iter().enumerate().any(|(i, t)| {
-            Some(Prim::Triangle(i as u32)) != skip && ray.triangle(&t.p, 0.0, t_max).is_some()
-        });
-        assert_eq!(accel.occluded(&g, &ray, 0.0, t_max, skip), brute, "ray {k}");
-    }
-}
-
-#[test]
-fn a_shadow_ray_from_a_surface_skips_its_own_triangle() {
-    let mesh = sphere();
-    let g = bvhbench::geometry(&mesh);
-    let accel = Accel::build(&g, 5.0);
-    let tri = &g.triangles[17];
-    let p = (tri.p[0] + tri.p[1] + tri.p[2]) / 3.0;
-    let n = tri.cross().normalize();
-    let own = Some(Prim::Triangle(17));
-    // Outward: nothing; inward: the far side of the sphere.
-    assert!(!accel.occluded(&g, &Ray64::new(p, n), 0.0, 10.0, own));
-    assert!(accel.occluded(&g, &Ray64::new(p, -n), 0.0, 10.0, own));
-}
-
 #[test]
 fn a_missing_mesh_is_a_clear_error_with_exit_code_2() {
     let err = Mesh::load_obj(std::path::Path::new("/nonexistent/mesh.obj")).unwrap_err();
@@ -318,23 +180,4 @@ fn json_has_exactly_the_keys_of_the_definition() {
     assert_eq!(keys, want);
     assert_eq!(v["triangles"], 128);
     assert_eq!(v["backend"], "cwbvh");
-}
-
-#[test]
-fn stream_traversal_equals_one_ray_at_a_time() {
-    let mesh = bvhbench::noisy_grid(30);
-    let accel = Accel::build(&bvhbench::geometry(&mesh), 4.0);
-    let wide = accel.triangles();
-    let w = bvhbench::Workloads::new(&mesh);
-    for rays in [&w.primary[..50_000], &w.shadow[..], &w.incoherent[..50_000]] {
-        let mut hits = vec![phongref::accel::wide::Hit32::MISS; rays.len()];
-        wide.closest_batch(rays, &mut hits);
-        let mut occluded = vec![false; rays.len()];
-        wide.occluded_batch(rays, &mut occluded);
-        for (k, r) in rays.iter().enumerate() {
-            let one = wide.closest(r);
-            assert_eq!(one.map(|h| h.0), hits[k].t.is_finite().then_some(hits[k].t));
-            assert_eq!(wide.occluded(r), occluded[k], "ray {k}");
-        }
-    }
 }

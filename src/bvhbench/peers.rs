@@ -13,20 +13,20 @@ use obvhs::BvhBuildParams;
 use rayon::prelude::*;
 
 use super::{Backend, Mesh};
-use crate::accel::wide::{coherent, Hit32, PACKET};
-use crate::accel::{Accel, BuildParams, Ray32, Ray64, Wide};
+use crate::accel::wide::{coherent, lane_mask, BuildParams, Hit32, Wide, PACKET};
+use crate::accel::{Accel, Ray32, Ray64};
 use crate::geometry::{Geometry, Triangle};
 
 /// The renderer's wide BVH ([`Wide`]) over the mesh in f32, traced by its
 /// batch entry points: packets for coherent runs of rays, streams for the
 /// rest.
-pub struct WideBvh {
+pub(crate) struct WideBvh {
     wide: Wide,
 }
 
 impl WideBvh {
     /// Builds the wide BVH over the mesh's triangles and their exact boxes.
-    pub fn build(mesh: &Mesh) -> WideBvh {
+    pub(crate) fn build(mesh: &Mesh) -> WideBvh {
         let tris: Vec<[Vec3; 3]> = (0..mesh.len()).map(|i| mesh.triangle(i)).collect();
         let boxes: Vec<Aabb> = tris
             .iter()
@@ -65,7 +65,7 @@ impl Backend for WideBvh {
 /// The renderer's [`Accel`] queries: the conservative f32 traversal with
 /// every candidate decided in f64, coherent runs of rays traced as packets
 /// as the renderer's camera rays are.
-pub struct Renderer {
+pub(crate) struct Renderer {
     accel: Accel,
     geometry: Geometry,
 }
@@ -73,7 +73,7 @@ pub struct Renderer {
 impl Renderer {
     /// Builds the renderer's accelerator over `mesh` for rays from within
     /// `reach` of the origin, as a render would.
-    pub fn build(mesh: &Mesh, reach: f32) -> Renderer {
+    pub(crate) fn build(mesh: &Mesh, reach: f32) -> Renderer {
         let geometry = geometry(mesh);
         Renderer {
             accel: Accel::build(&geometry, reach as f64),
@@ -90,7 +90,7 @@ fn ray64(r: &Ray32) -> Ray64 {
 }
 
 /// The mesh as renderer geometry (exact: f32 widens to f64).
-pub fn geometry(mesh: &Mesh) -> Geometry {
+pub(crate) fn geometry(mesh: &Mesh) -> Geometry {
     let triangles = (0..mesh.len())
         .map(|i| {
             let p = mesh.triangle(i).map(|v| v.as_dvec3());
@@ -139,12 +139,10 @@ impl Backend for Renderer {
             let mask = if coherent(group) {
                 self.accel.occluded_packet(g, &queries)
             } else {
-                (0..group.len())
-                    .filter(|&l| {
-                        let (r, t0, t1, skip) = &queries[l];
-                        self.accel.occluded(g, r, *t0, *t1, *skip)
-                    })
-                    .fold(0, |m, l| m | 1 << l)
+                lane_mask(group.len(), |l| {
+                    let (r, t0, t1, skip) = &queries[l];
+                    self.accel.occluded(g, r, *t0, *t1, *skip)
+                })
             };
             for (l, h) in hit.iter_mut().enumerate() {
                 *h = mask & (1 << l) != 0;
@@ -168,7 +166,7 @@ fn obvhs_ray(r: &Ray32) -> Ray {
 
 /// The traversal calls obvhs' CWBVH and BVH2 share (they have no common
 /// trait in obvhs).
-pub trait ObvhsTree: Send + Sync {
+pub(crate) trait ObvhsTree: Send + Sync {
     /// Builds the tree over `tris` with obvhs' medium preset.
     fn build(tris: &[OTri]) -> Self;
     /// The primitive behind a leaf slot.
@@ -179,58 +177,53 @@ pub trait ObvhsTree: Send + Sync {
     fn misses(&self, ray: Ray, f: impl FnMut(&Ray, usize) -> f32) -> bool;
 }
 
-impl ObvhsTree for CwBvh {
-    fn build(tris: &[OTri]) -> Self {
-        build_cwbvh_from_tris(
-            tris,
-            BvhBuildParams::medium_build(),
-            &mut Default::default(),
-        )
-    }
-    fn primitive(&self, id: usize) -> usize {
-        self.primitive_indices[id] as usize
-    }
-    fn closest(&self, ray: Ray, hit: &mut RayHit, f: impl FnMut(&Ray, usize) -> f32) -> bool {
-        self.ray_traverse(ray, hit, f)
-    }
-    fn misses(&self, ray: Ray, f: impl FnMut(&Ray, usize) -> f32) -> bool {
-        self.ray_traverse_miss(ray, f)
-    }
+/// Implements [`ObvhsTree`] for an obvhs tree type built by `$build`: the
+/// two types have the same methods under the same names.
+macro_rules! obvhs_tree {
+    ($t:ty, $build:ident) => {
+        impl ObvhsTree for $t {
+            fn build(tris: &[OTri]) -> Self {
+                $build(
+                    tris,
+                    BvhBuildParams::medium_build(),
+                    &mut Default::default(),
+                )
+            }
+            fn primitive(&self, id: usize) -> usize {
+                self.primitive_indices[id] as usize
+            }
+            fn closest(
+                &self,
+                ray: Ray,
+                hit: &mut RayHit,
+                f: impl FnMut(&Ray, usize) -> f32,
+            ) -> bool {
+                self.ray_traverse(ray, hit, f)
+            }
+            fn misses(&self, ray: Ray, f: impl FnMut(&Ray, usize) -> f32) -> bool {
+                self.ray_traverse_miss(ray, f)
+            }
+        }
+    };
 }
 
-impl ObvhsTree for Bvh2 {
-    fn build(tris: &[OTri]) -> Self {
-        build_bvh2_from_tris(
-            tris,
-            BvhBuildParams::medium_build(),
-            &mut Default::default(),
-        )
-    }
-    fn primitive(&self, id: usize) -> usize {
-        self.primitive_indices[id] as usize
-    }
-    fn closest(&self, ray: Ray, hit: &mut RayHit, f: impl FnMut(&Ray, usize) -> f32) -> bool {
-        self.ray_traverse(ray, hit, f)
-    }
-    fn misses(&self, ray: Ray, f: impl FnMut(&Ray, usize) -> f32) -> bool {
-        self.ray_traverse_miss(ray, f)
-    }
-}
+obvhs_tree!(CwBvh, build_cwbvh_from_tris);
+obvhs_tree!(Bvh2, build_bvh2_from_tris);
 
 /// An obvhs tree with obvhs' own triangle test: the plain use of the library.
-pub struct Obvhs<T> {
+pub(crate) struct Obvhs<T> {
     bvh: T,
     tris: Vec<OTri>,
 }
 
 /// obvhs' CWBVH.
-pub type ObvhsCw = Obvhs<CwBvh>;
+pub(crate) type ObvhsCw = Obvhs<CwBvh>;
 /// obvhs' binary BVH.
-pub type ObvhsBvh2 = Obvhs<Bvh2>;
+pub(crate) type ObvhsBvh2 = Obvhs<Bvh2>;
 
 impl<T: ObvhsTree> Obvhs<T> {
     /// Builds with obvhs' medium preset.
-    pub fn build(mesh: &Mesh) -> Self {
+    pub(crate) fn build(mesh: &Mesh) -> Self {
         let tris = obvhs_tris(mesh);
         Obvhs {
             bvh: T::build(&tris),
@@ -287,14 +280,14 @@ impl bvh::bounding_hierarchy::BHShape<f32, 3> for CrateTri {
 
 /// The `bvh` crate: its parallel SAH build, its nearest-first iterator,
 /// and a two-sided Moller-Trumbore test (its own culls back faces).
-pub struct BvhCrate {
+pub(crate) struct BvhCrate {
     bvh: bvh::bvh::Bvh<f32, 3>,
     tris: Vec<CrateTri>,
 }
 
 impl BvhCrate {
     /// Builds on the current rayon pool.
-    pub fn build(mesh: &Mesh) -> BvhCrate {
+    pub(crate) fn build(mesh: &Mesh) -> BvhCrate {
         let mut tris: Vec<CrateTri> = (0..mesh.len())
             .map(|i| CrateTri {
                 v: mesh

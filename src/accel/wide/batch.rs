@@ -3,12 +3,16 @@
 //! Each worker takes its share of the rays in order. Runs of [`PACKET`]
 //! consecutive rays that point the same way go through the packet
 //! traversal (see [`Wide::closest_packet`]); the others are traced
-//! [`STREAM`](super::STREAM) at a time, interleaved a node visit at a time
-//! (see [`Wide::closest_stream`]). Measured on the dragon, one thread, best
-//! of nine: packets trace camera rays 1.5x and shadow rays 1.3x as fast as
-//! streams, which beat one ray at a time by about 2x on incoherent rays
-//! (they wait on memory) and 10% on coherent ones. Sorting incoherent rays
-//! (by octant and origin) first was measured too, and lost.
+//! [`STREAM`](super::stream::STREAM) at a time, interleaved a node visit
+//! at a time (see [`Wide::closest_stream`]). Both choices were measured on
+//! the benchmark meshes (`docs/benchmarks.md`): packets are the faster
+//! for camera and shadow rays, streams for the rest, because incoherent
+//! rays wait on memory and a stream overlaps their cache misses. Sorting
+//! incoherent rays (by octant and origin) first was measured too, and
+//! lost.
+//!
+//! Promise: every ray's answer is the one it gets traced alone, whatever
+//! the thread count and chunking.
 
 use glam::Vec3;
 use rayon::prelude::*;
@@ -21,16 +25,16 @@ const CHUNK: usize = 4096;
 /// The closest hit of one ray: distance and primitive id, or
 /// (infinity, `u32::MAX`) for a miss.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Hit32 {
+pub(crate) struct Hit32 {
     /// Distance.
-    pub t: f32,
+    pub(crate) t: f32,
     /// Primitive id.
-    pub id: u32,
+    pub(crate) id: u32,
 }
 
 impl Hit32 {
     /// No hit.
-    pub const MISS: Hit32 = Hit32 {
+    pub(crate) const MISS: Hit32 = Hit32 {
         t: f32::INFINITY,
         id: u32::MAX,
     };
@@ -38,7 +42,7 @@ impl Hit32 {
 
 impl Wide {
     /// Closest hits of all `rays` into `out`, in parallel.
-    pub fn closest_batch(&self, rays: &[Ray32], out: &mut [Hit32]) {
+    pub(crate) fn closest_batch(&self, rays: &[Ray32], out: &mut [Hit32]) {
         assert_eq!(rays.len(), out.len(), "one result per ray");
         rays.par_chunks(CHUNK)
             .zip(out.par_chunks_mut(CHUNK))
@@ -54,7 +58,7 @@ impl Wide {
     }
 
     /// Whether anything lies along each of `rays`, in parallel.
-    pub fn occluded_batch(&self, rays: &[Ray32], out: &mut [bool]) {
+    pub(crate) fn occluded_batch(&self, rays: &[Ray32], out: &mut [bool]) {
         assert_eq!(rays.len(), out.len(), "one result per ray");
         rays.par_chunks(CHUNK)
             .zip(out.par_chunks_mut(CHUNK))
@@ -99,7 +103,7 @@ impl Wide {
 /// to the first are at least 0.99, about 8 degrees): camera rays of
 /// neighbouring pixels, shadow rays from neighbouring points toward one
 /// light. Their packet visits little more than each ray would alone.
-pub fn coherent(rays: &[Ray32]) -> bool {
+pub(crate) fn coherent(rays: &[Ray32]) -> bool {
     let Some(first) = rays.first() else {
         return false;
     };

@@ -2,11 +2,15 @@
 //! program of Ylitie, Karras and Laine ("Efficient Incoherent Ray
 //! Traversal on GPUs Through Compressed Wide BVHs", HPG 2017), with leaf
 //! costs counted in blocks of four triangles, as they are tested.
+//!
+//! Promise: every triangle of the binary tree lands in exactly one leaf,
+//! and each leaf's blocks are contiguous, in the order leaves are met.
 
 use glam::Vec3;
 use obvhs::bvh2::Bvh2;
 
-use super::{block, empty_node, leaf_ref, set_child, Wide, MAX_LEAF_BLOCKS};
+use super::node::{block, empty_node, leaf_ref, set_child, MAX_LEAF_BLOCKS};
+use super::Wide;
 
 /// Slots of a wide node.
 const WIDTH: usize = 8;
@@ -23,11 +27,11 @@ const SELF: Split = Split { k: 0, m: 0 };
 
 /// Costs of the SAH, relative to one wide node test.
 #[derive(Clone, Copy, Debug)]
-pub struct Costs {
+pub(crate) struct Costs {
     /// Cost of testing one block of four triangles.
-    pub block: f32,
+    pub(crate) block: f32,
     /// Most triangles in one leaf.
-    pub max_leaf: u32,
+    pub(crate) max_leaf: u32,
 }
 
 struct Dp<'a> {

@@ -10,37 +10,37 @@
 //! light) visit nearly the same nodes, so the packet does little work the
 //! rays would not have done alone.
 //!
-//! Each lane runs exactly the arithmetic of the single-ray AVX2 kernels
-//! (the same box planes, and the one watertight test of `watertight.rs`
-//! on eight rays instead of four triangles), so a lane's hit, and its `t`,
-//! are the single ray's. The
-//! watertight test's axis permutation must be the same for all lanes:
-//! [`Packet::new`] refuses mixed packets, which the caller traces ray by
-//! ray.
+//! Promise: each lane runs exactly the arithmetic of the single-ray AVX2
+//! kernels (the same slab test, and the one watertight test of
+//! `watertight.rs` on eight rays instead of four triangles), so a lane's
+//! hit, and its `t`, are the single ray's. The watertight test's axis
+//! permutation must be the same for all lanes: [`Packet::new`] refuses
+//! mixed packets, which the caller traces ray by ray.
+//!
+//! Safe code on the [`F8`] lanes; [`PacketClosestJob`] and
+//! [`PacketOccludedJob`] run it compiled for AVX2 (`simd::Avx2::run`).
 
-use std::arch::x86_64::*;
-
-use super::avx2::Avx2;
+use super::kernels::{slabs, Kernels, SlabRay};
+use super::lanes::Lanes;
+use super::node::{is_leaf, leaf_range, Node8, Tri4};
+use super::prep::{plane, Prep, Ray32, PREP_ERROR_SCALE, PREP_TINY};
+use super::simd::{Avx2, Avx2Job, F8};
+use super::traverse::{push_any_order, sort_far_to_near, subtree_closest, subtree_occluded, STACK};
 use super::watertight::{self, RayLanes};
-use super::{
-    is_leaf, leaf_range, push_any_order, sort_far_to_near, subtree_closest, subtree_occluded,
-    Kernels, Prep, Ray32, Wide, PREP_ERROR_SCALE, PREP_TINY, STACK,
-};
+use super::{Wide, PACKET};
 
 /// Rays in a packet: one per lane of a 256-bit vector.
-const WIDTH: usize = super::PACKET;
+const WIDTH: usize = PACKET;
 
 /// The rays of a packet, lane by lane, and which lanes are in use.
 #[derive(Clone, Copy)]
 pub(crate) struct Packet {
-    rdir: [__m256; 3],
-    org_rdir: [__m256; 3],
-    /// Origin in the permuted axes (x, y, dominant z).
-    org: [__m256; 3],
-    shear: [__m256; 3],
-    tmin: __m256,
-    tmax: __m256,
-    delta: __m256,
+    cpu: Avx2,
+    /// The lanes' side of the box test.
+    slab: SlabRay<F8>,
+    /// The lanes' side of the triangle test, with their own ends `tmax`.
+    tri: RayLanes<F8>,
+    /// The axis permutation of the triangle test, common to the lanes.
     k: [usize; 3],
     /// Lanes holding a ray.
     lanes: u32,
@@ -57,11 +57,11 @@ pub(crate) struct Packet {
 /// Arithmetic Culling Methods for Entire Ray Packets", 2006).
 #[derive(Clone, Copy)]
 struct Interval {
-    o_lo: [__m256; 3],
-    o_hi: [__m256; 3],
-    r_lo: [__m256; 3],
-    r_hi: [__m256; 3],
-    margin: [__m256; 3],
+    o_lo: [F8; 3],
+    o_hi: [F8; 3],
+    r_lo: [F8; 3],
+    r_hi: [F8; 3],
+    margin: [F8; 3],
     near: [usize; 3],
     far: [usize; 3],
     tmin: f32,
@@ -75,11 +75,8 @@ impl Packet {
     /// directions' signs differ. With `reach`, the lanes carry the error
     /// bound of the conservative test ([`Prep::with_error`]). Each lane's
     /// values are exactly those of [`Prep::new`] for its ray.
-    ///
-    /// # Safety
-    /// The CPU must have AVX2 and FMA.
-    #[target_feature(enable = "avx2,fma")]
-    pub(crate) unsafe fn new(w: &Wide, rays: &[Ray32], reach: Option<f32>) -> Option<Packet> {
+    #[inline(always)]
+    fn new(cpu: Avx2, w: &Wide, rays: &[Ray32], reach: Option<f32>) -> Option<Packet> {
         let first = rays.first()?;
         if rays.len() > WIDTH {
             return None;
@@ -87,44 +84,30 @@ impl Packet {
         // Unused lanes copy the first ray (their range is emptied below).
         let mut aos = [*first; WIDTH];
         aos[..rays.len()].copy_from_slice(rays);
-        let [ox, oy, oz, dx, dy, dz, tmin, tmax] = transpose(&aos);
+        let [ox, oy, oz, dx, dy, dz, tmin, tmax] = F8::transpose(cpu, &aos);
         let used = (1u32 << rays.len()) - 1;
-        let lane_bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
-        let unused = _mm256_castsi256_ps(_mm256_cmpeq_epi32(
-            _mm256_and_si256(_mm256_set1_epi32(used as i32), lane_bits),
-            _mm256_setzero_si256(),
-        ));
-        let tmax = _mm256_blendv_ps(tmax, _mm256_set1_ps(f32::NEG_INFINITY), unused);
+        let unused = F8::clear_bits(cpu, used);
+        let tmax = tmax.blend(F8::splat(cpu, f32::NEG_INFINITY), unused);
         let d = [dx, dy, dz];
         let o = [ox, oy, oz];
-        let signbit = _mm256_set1_ps(-0.0);
-        let abs = |x| _mm256_andnot_ps(signbit, x);
-        let lt = |a, b| _mm256_cmp_ps::<_CMP_LT_OQ>(a, b);
-        let gt = |a, b| _mm256_cmp_ps::<_CMP_GT_OQ>(a, b);
-        // Reciprocals, tiny components replaced as in `Prep::new`.
-        let tiny = _mm256_set1_ps(PREP_TINY);
-        let rdir = d.map(|x| {
-            let small = lt(abs(x), tiny);
-            let neg = lt(x, _mm256_setzero_ps());
-            let repl = _mm256_blendv_ps(tiny, _mm256_xor_ps(tiny, signbit), neg);
-            _mm256_div_ps(_mm256_set1_ps(1.0), _mm256_blendv_ps(x, repl, small))
-        });
-        let org_rdir = [0, 1, 2].map(|a| _mm256_mul_ps(o[a], rdir[a]));
+        let zero = F8::splat(cpu, 0.0);
+        let rdir = [
+            reciprocal(cpu, dx),
+            reciprocal(cpu, dy),
+            reciprocal(cpu, dz),
+        ];
+        let org_rdir = [o[0].mul(rdir[0]), o[1].mul(rdir[1]), o[2].mul(rdir[2])];
         // All lanes must agree on the signs and the dominant axis.
-        let uniform = |m: __m256| {
-            let bits = _mm256_movemask_ps(m) as u32 & used;
-            (bits == 0 || bits == used).then_some(bits != 0)
-        };
         let mut near = [0usize; 3];
         for a in 0..3 {
-            near[a] = 2 * a + uniform(lt(rdir[a], _mm256_setzero_ps()))? as usize;
+            near[a] = 2 * a + uniform(rdir[a].lt(zero), used)? as usize;
         }
         let far = near.map(|p| p ^ 1);
-        let (a0, a1, a2) = (abs(dx), abs(dy), abs(dz));
-        let z0 = _mm256_and_ps(gt(a0, a1), gt(a0, a2));
-        let kz = if uniform(z0)? {
+        let (a0, a1, a2) = (abs(cpu, dx), abs(cpu, dy), abs(cpu, dz));
+        // (`a > b` as `b < a`: the same ordered comparison.)
+        let kz = if uniform(a1.lt(a0).and(a2.lt(a0)), used)? {
             0
-        } else if uniform(gt(a1, a2))? {
+        } else if uniform(a2.lt(a1), used)? {
             1
         } else {
             2
@@ -135,176 +118,166 @@ impl Packet {
             // d[kz] < 0 (its reciprocal has its sign).
             std::mem::swap(&mut kx, &mut ky);
         }
-        let shear = [
-            _mm256_mul_ps(d[kx], rdir[kz]),
-            _mm256_mul_ps(d[ky], rdir[kz]),
-            rdir[kz],
-        ];
+        let shear = [d[kx].mul(rdir[kz]), d[ky].mul(rdir[kz]), rdir[kz]];
         let delta = match reach {
             Some(reach) => {
-                let s = _mm256_add_ps(
-                    _mm256_add_ps(_mm256_set1_ps(1.0), abs(shear[0])),
-                    abs(shear[1]),
-                );
-                _mm256_mul_ps(
-                    _mm256_mul_ps(_mm256_set1_ps(reach), s),
-                    _mm256_set1_ps(PREP_ERROR_SCALE),
-                )
+                let s = F8::splat(cpu, 1.0)
+                    .add(abs(cpu, shear[0]))
+                    .add(abs(cpu, shear[1]));
+                F8::splat(cpu, reach)
+                    .mul(s)
+                    .mul(F8::splat(cpu, PREP_ERROR_SCALE))
             }
-            None => _mm256_setzero_ps(),
+            None => zero,
         };
-        let set = _mm256_set1_ps;
-        let mut common_origin = true;
-        let mut ia_axes = [(set(0.0), set(0.0), set(0.0), set(0.0), set(0.0)); 3];
-        for a in 0..3 {
-            let (o_lo, o_hi) = (hmin(o[a]), hmax(o[a]));
-            common_origin &= o_lo == o_hi;
-            let (r_lo, r_hi) = (hmin(rdir[a]), hmax(rdir[a]));
-            // A lane computes `b * r - o * r` with two roundings, the
-            // interval `(b - o) * r` with two: each within 2^-23 of
-            // (|b| + |o|) |r|; 2^-21 of it is a safe bound on both.
-            let om = o_lo.abs().max(o_hi.abs());
-            let rm = r_lo.abs().max(r_hi.abs());
-            let margin = (w.reach + om) * rm * (1.0 / (1u32 << 21) as f32);
-            ia_axes[a] = (set(o_lo), set(o_hi), set(r_lo), set(r_hi), set(margin));
-        }
-        let [x, y, z] = ia_axes;
         Some(Packet {
-            rdir,
-            org_rdir,
-            org: [o[kx], o[ky], o[kz]],
-            shear,
-            tmin,
-            tmax,
-            delta,
+            cpu,
+            slab: SlabRay { rdir, org_rdir },
+            tri: RayLanes {
+                org: [o[kx], o[ky], o[kz]],
+                shear,
+                tmin,
+                tmax,
+                delta,
+            },
             k: [kx, ky, kz],
             lanes: used,
-            ia: Interval {
-                o_lo: [x.0, y.0, z.0],
-                o_hi: [x.1, y.1, z.1],
-                r_lo: [x.2, y.2, z.2],
-                r_hi: [x.3, y.3, z.3],
-                margin: [x.4, y.4, z.4],
-                near,
-                far,
-                tmin: hmin(tmin),
-                common_origin,
-            },
+            ia: Interval::new(cpu, w, o, rdir, near, far, tmin.hmin()),
         })
     }
 
     /// Lane `l` as a single ray's [`Prep`], with the end `tmax`.
     #[inline(always)]
     fn lane(&self, l: usize, tmax: f32) -> Prep {
-        let at = |v: __m256| {
-            // SAFETY: a vector of eight floats is an array of them.
-            unsafe { std::mem::transmute::<__m256, [f32; WIDTH]>(v)[l] }
-        };
         let mut org = [0.0; 3];
         for (i, &k) in self.k.iter().enumerate() {
-            org[k] = at(self.org[i]);
+            org[k] = self.tri.org[i].to_array()[l];
         }
         Prep {
-            rdir: self.rdir.map(at),
-            org_rdir: self.org_rdir.map(at),
+            rdir: lane3(self.slab.rdir, l),
+            org_rdir: lane3(self.slab.org_rdir, l),
             near: self.ia.near,
             far: self.ia.far,
             k: self.k,
-            shear: self.shear.map(at),
+            shear: lane3(self.tri.shear, l),
             org,
-            tmin: at(self.tmin),
+            tmin: self.tri.tmin.to_array()[l],
             tmax,
-            delta: at(self.delta),
+            delta: self.tri.delta.to_array()[l],
         }
     }
 }
 
-/// Eight rays (eight floats each) as eight vectors of one field each.
-#[inline]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn transpose(rays: &[Ray32; WIDTH]) -> [__m256; 8] {
-    let base = rays.as_ptr() as *const f32;
-    let r: [__m256; 8] = std::array::from_fn(|i| _mm256_loadu_ps(base.add(8 * i)));
-    let t0 = _mm256_unpacklo_ps(r[0], r[1]);
-    let t1 = _mm256_unpackhi_ps(r[0], r[1]);
-    let t2 = _mm256_unpacklo_ps(r[2], r[3]);
-    let t3 = _mm256_unpackhi_ps(r[2], r[3]);
-    let t4 = _mm256_unpacklo_ps(r[4], r[5]);
-    let t5 = _mm256_unpackhi_ps(r[4], r[5]);
-    let t6 = _mm256_unpacklo_ps(r[6], r[7]);
-    let t7 = _mm256_unpackhi_ps(r[6], r[7]);
-    let s0 = _mm256_shuffle_ps::<0x44>(t0, t2);
-    let s1 = _mm256_shuffle_ps::<0xEE>(t0, t2);
-    let s2 = _mm256_shuffle_ps::<0x44>(t1, t3);
-    let s3 = _mm256_shuffle_ps::<0xEE>(t1, t3);
-    let s4 = _mm256_shuffle_ps::<0x44>(t4, t6);
-    let s5 = _mm256_shuffle_ps::<0xEE>(t4, t6);
-    let s6 = _mm256_shuffle_ps::<0x44>(t5, t7);
-    let s7 = _mm256_shuffle_ps::<0xEE>(t5, t7);
-    [
-        _mm256_permute2f128_ps::<0x20>(s0, s4),
-        _mm256_permute2f128_ps::<0x20>(s1, s5),
-        _mm256_permute2f128_ps::<0x20>(s2, s6),
-        _mm256_permute2f128_ps::<0x20>(s3, s7),
-        _mm256_permute2f128_ps::<0x31>(s0, s4),
-        _mm256_permute2f128_ps::<0x31>(s1, s5),
-        _mm256_permute2f128_ps::<0x31>(s2, s6),
-        _mm256_permute2f128_ps::<0x31>(s3, s7),
-    ]
+/// Lane `l` of each of `v`. (No closures over lanes: see `kernels::splat3`.)
+#[inline(always)]
+fn lane3(v: [F8; 3], l: usize) -> [f32; 3] {
+    [v[0].to_array()[l], v[1].to_array()[l], v[2].to_array()[l]]
+}
+
+impl Interval {
+    /// The intervals of origins `o` and reciprocal directions `rdir` for
+    /// tree `w`, whose lanes all have the slab planes `near` and `far`.
+    #[inline(always)]
+    fn new(
+        cpu: Avx2,
+        w: &Wide,
+        o: [F8; 3],
+        rdir: [F8; 3],
+        near: [usize; 3],
+        far: [usize; 3],
+        tmin: f32,
+    ) -> Interval {
+        let zero = F8::splat(cpu, 0.0);
+        let mut ia = Interval {
+            o_lo: [zero; 3],
+            o_hi: [zero; 3],
+            r_lo: [zero; 3],
+            r_hi: [zero; 3],
+            margin: [zero; 3],
+            near,
+            far,
+            tmin,
+            common_origin: true,
+        };
+        for a in 0..3 {
+            let (o_lo, o_hi) = (o[a].hmin(), o[a].hmax());
+            ia.common_origin &= o_lo == o_hi;
+            let (r_lo, r_hi) = (rdir[a].hmin(), rdir[a].hmax());
+            // A lane computes `b * r - o * r` with two roundings, the
+            // interval `(b - o) * r` with two: each within 2^-23 of
+            // (|b| + |o|) |r|; 2^-21 of it is a safe bound on both.
+            let om = o_lo.abs().max(o_hi.abs());
+            let rm = r_lo.abs().max(r_hi.abs());
+            let margin = (w.reach + om) * rm * (1.0 / (1u32 << 21) as f32);
+            ia.o_lo[a] = F8::splat(cpu, o_lo);
+            ia.o_hi[a] = F8::splat(cpu, o_hi);
+            ia.r_lo[a] = F8::splat(cpu, r_lo);
+            ia.r_hi[a] = F8::splat(cpu, r_hi);
+            ia.margin[a] = F8::splat(cpu, margin);
+        }
+        ia
+    }
+}
+
+/// `1 / x`, tiny components replaced as in [`Prep::new`].
+#[inline(always)]
+fn reciprocal(cpu: Avx2, x: F8) -> F8 {
+    let tiny = F8::splat(cpu, PREP_TINY);
+    let signbit = F8::splat(cpu, -0.0);
+    let small = abs(cpu, x).lt(tiny);
+    let neg = x.lt(F8::splat(cpu, 0.0));
+    let repl = tiny.blend(tiny.xor(signbit), neg);
+    F8::splat(cpu, 1.0).div(x.blend(repl, small))
+}
+
+/// `|x|`.
+#[inline(always)]
+fn abs(cpu: Avx2, x: F8) -> F8 {
+    F8::splat(cpu, -0.0).andnot(x)
+}
+
+/// The common value of mask `m` over the lanes `used`, if they agree.
+#[inline(always)]
+fn uniform(m: F8, used: u32) -> Option<bool> {
+    let bits = m.movemask() & used;
+    (bits == 0 || bits == used).then_some(bits != 0)
 }
 
 /// The eight boxes of `n` against the packet's intervals: a mask of the
 /// boxes some lane may enter before `tfar` (the largest of the lanes'
 /// ends), and a lower bound of each box's entry distance over the lanes.
 /// Never misses a box that a lane's own test enters.
-#[inline]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn interval_node(n: &super::Node8, ia: &Interval, tfar: f32) -> (u32, [f32; 8]) {
-    let plane = |k: usize| _mm256_load_ps(n.b[k].as_ptr());
-    let min = _mm256_min_ps;
-    let max = _mm256_max_ps;
-    let mul = _mm256_mul_ps;
-    // The range of (plane - o) * r over the intervals: the extremes are
-    // at the corners.
-    let range = |k: usize, a: usize| {
-        let b = plane(k);
-        let d_lo = _mm256_sub_ps(b, ia.o_hi[a]);
-        let d_hi = _mm256_sub_ps(b, ia.o_lo[a]);
-        let (p0, p1) = (mul(d_lo, ia.r_lo[a]), mul(d_lo, ia.r_hi[a]));
-        let (p2, p3) = (mul(d_hi, ia.r_lo[a]), mul(d_hi, ia.r_hi[a]));
-        (min(min(p0, p1), min(p2, p3)), max(max(p0, p1), max(p2, p3)))
-    };
-    let lower = |a: usize| _mm256_sub_ps(range(ia.near[a], a).0, ia.margin[a]);
-    let upper = |a: usize| _mm256_add_ps(range(ia.far[a], a).1, ia.margin[a]);
-    let near = max(
-        max(lower(0), lower(1)),
-        max(lower(2), _mm256_set1_ps(ia.tmin)),
-    );
-    let far = min(min(upper(0), upper(1)), min(upper(2), _mm256_set1_ps(tfar)));
-    let mask = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(near, far)) as u32;
-    let mut dist = [0.0f32; 8];
-    _mm256_storeu_ps(dist.as_mut_ptr(), near);
-    (mask, dist)
+#[inline(always)]
+fn interval_node(cpu: Avx2, n: &Node8, ia: &Interval, tfar: f32) -> (u32, [f32; 8]) {
+    let [n0, n1, n2] = ia.near;
+    let [f0, f1, f2] = ia.far;
+    let near = [
+        interval(cpu, n, ia, plane(0, n0), 0).0.sub(ia.margin[0]),
+        interval(cpu, n, ia, plane(1, n1), 1).0.sub(ia.margin[1]),
+        interval(cpu, n, ia, plane(2, n2), 2).0.sub(ia.margin[2]),
+    ];
+    let far = [
+        interval(cpu, n, ia, plane(0, f0), 0).1.add(ia.margin[0]),
+        interval(cpu, n, ia, plane(1, f1), 1).1.add(ia.margin[1]),
+        interval(cpu, n, ia, plane(2, f2), 2).1.add(ia.margin[2]),
+    ];
+    let near = near[0]
+        .max(near[1])
+        .max(near[2].max(F8::splat(cpu, ia.tmin)));
+    let far = far[0].min(far[1]).min(far[2].min(F8::splat(cpu, tfar)));
+    (near.le(far).movemask(), near.to_array())
 }
 
-/// The smallest lane of `v`.
-#[inline]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn hmin(v: __m256) -> f32 {
-    let m = _mm_min_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps::<1>(v));
-    let m = _mm_min_ps(m, _mm_movehl_ps(m, m));
-    let m = _mm_min_ss(m, _mm_shuffle_ps::<1>(m, m));
-    _mm_cvtss_f32(m)
-}
-
-/// The largest lane of `v`.
-#[inline]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn hmax(v: __m256) -> f32 {
-    let m = _mm_max_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps::<1>(v));
-    let m = _mm_max_ps(m, _mm_movehl_ps(m, m));
-    let m = _mm_max_ss(m, _mm_shuffle_ps::<1>(m, m));
-    _mm_cvtss_f32(m)
+/// The range of `(plane k - o) * r` over the intervals of axis `a`: the
+/// extremes are at the corners.
+#[inline(always)]
+fn interval(cpu: Avx2, n: &Node8, ia: &Interval, k: usize, a: usize) -> (F8, F8) {
+    let b = cpu.plane(n, k);
+    let d_lo = b.sub(ia.o_hi[a]);
+    let d_hi = b.sub(ia.o_lo[a]);
+    let (p0, p1) = (d_lo.mul(ia.r_lo[a]), d_lo.mul(ia.r_hi[a]));
+    let (p2, p3) = (d_hi.mul(ia.r_lo[a]), d_hi.mul(ia.r_hi[a]));
+    (p0.min(p1).min(p2.min(p3)), p0.max(p1).max(p2.max(p3)))
 }
 
 /// Per-lane closest hits: distance and block << 2 | lane of the triangle.
@@ -319,58 +292,53 @@ pub(crate) struct PacketHits {
 /// enter it within their range. All lanes' directions have the same signs,
 /// so the near and far planes are the same for all, as in the single-ray
 /// test.
-#[inline]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn child(n: &super::Node8, slot: usize, p: &Packet, tfar: __m256) -> u32 {
-    let t = |plane: usize, a: usize| {
-        _mm256_fmsub_ps(_mm256_set1_ps(n.b[plane][slot]), p.rdir[a], p.org_rdir[a])
-    };
+#[inline(always)]
+fn child(n: &Node8, slot: usize, p: &Packet, tfar: F8) -> u32 {
     let [n0, n1, n2] = p.ia.near;
     let [f0, f1, f2] = p.ia.far;
-    let near = _mm256_max_ps(
-        _mm256_max_ps(t(n0, 0), t(n1, 1)),
-        _mm256_max_ps(t(n2, 2), p.tmin),
-    );
-    let far = _mm256_min_ps(
-        _mm256_min_ps(t(f0, 0), t(f1, 1)),
-        _mm256_min_ps(t(f2, 2), tfar),
-    );
-    _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(near, far)) as u32
+    let near = [
+        F8::splat(p.cpu, n.b[plane(0, n0)][slot]),
+        F8::splat(p.cpu, n.b[plane(1, n1)][slot]),
+        F8::splat(p.cpu, n.b[plane(2, n2)][slot]),
+    ];
+    let far = [
+        F8::splat(p.cpu, n.b[plane(0, f0)][slot]),
+        F8::splat(p.cpu, n.b[plane(1, f1)][slot]),
+        F8::splat(p.cpu, n.b[plane(2, f2)][slot]),
+    ];
+    slabs(near, far, &p.slab, p.tri.tmin, tfar).0
 }
 
 /// One triangle (lane `l` of block `b`) against the packet: the lanes that
 /// hit it within (`tmin`, `tfar`) and their distances, by the single-ray
 /// kernel's test ([`watertight::test`]) on eight rays.
-#[inline]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn triangle<const C: bool>(
-    b: &super::Tri4,
-    l: usize,
-    p: &Packet,
-    tfar: __m256,
-) -> (u32, __m256) {
-    let [kx, ky, kz] = p.k;
+#[inline(always)]
+fn triangle<const C: bool>(b: &Tri4, l: usize, p: &Packet, tfar: F8) -> (u32, F8) {
     // (Literal arrays: built with `map`, they went through memory.)
-    let at = |i: usize, axis: usize| _mm256_set1_ps(b.v[i][axis][l]);
-    let v = [
-        [at(0, kx), at(0, ky), at(0, kz)],
-        [at(1, kx), at(1, ky), at(1, kz)],
-        [at(2, kx), at(2, ky), at(2, kz)],
-    ];
+    let v = [vertex(p, b, 0, l), vertex(p, b, 1, l), vertex(p, b, 2, l)];
     let ray = RayLanes {
-        org: p.org,
-        shear: p.shear,
-        tmin: p.tmin,
         tmax: tfar,
-        delta: p.delta,
+        ..p.tri
     };
-    watertight::test::<__m256, C>(v, &ray)
+    watertight::test::<F8, C>(p.cpu, v, &ray)
+}
+
+/// Vertex `i` of triangle `l` of `b` in every lane, in the packet's
+/// permuted axes.
+#[inline(always)]
+fn vertex(p: &Packet, b: &Tri4, i: usize, l: usize) -> [F8; 3] {
+    let [kx, ky, kz] = p.k;
+    [
+        F8::splat(p.cpu, b.v[i][kx][l]),
+        F8::splat(p.cpu, b.v[i][ky][l]),
+        F8::splat(p.cpu, b.v[i][kz][l]),
+    ]
 }
 
 /// Lanes of block `b` holding distinct triangles (unused lanes repeat the
 /// last one).
 #[inline(always)]
-fn distinct(b: &super::Tri4) -> usize {
+fn distinct(b: &Tri4) -> usize {
     1 + (1..4).take_while(|&l| b.id[l] != b.id[l - 1]).count()
 }
 
@@ -383,9 +351,8 @@ const FEW_LANES: u32 = 1;
 /// are tested), for inner nodes when the lanes' origins differ (intervals
 /// over a spread of origins are loose about the boxes near them); other
 /// children get all lanes. Children no lane enters leave `mask`.
-#[inline]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn entered(n: &super::Node8, mask: &mut u32, p: &Packet, far: __m256) -> [u32; 8] {
+#[inline(always)]
+fn entered(n: &Node8, mask: &mut u32, p: &Packet, far: F8) -> [u32; 8] {
     let mut lanes = [p.lanes; 8];
     let mut m = *mask;
     while m != 0 {
@@ -406,7 +373,7 @@ unsafe fn entered(n: &super::Node8, mask: &mut u32, p: &Packet, far: __m256) -> 
 /// t)` for each candidate nearer than the lane's end. Returns early when
 /// `hit` returns true.
 #[inline(always)]
-unsafe fn leaf<const C: bool>(
+fn leaf<const C: bool>(
     w: &Wide,
     r: u32,
     p: &Packet,
@@ -417,7 +384,7 @@ unsafe fn leaf<const C: bool>(
     let (a, b) = leaf_range(r);
     for (bi, blk) in w.blocks[a..b].iter().enumerate() {
         for slot in 0..distinct(blk) {
-            let far = _mm256_loadu_ps(tfar.as_ptr());
+            let far = F8::new(p.cpu, tfar);
             let (mask, t) = triangle::<C>(blk, slot, p, far);
             // (An uncertain lane of the conservative test may be one that
             // is finished or unused.)
@@ -425,8 +392,7 @@ unsafe fn leaf<const C: bool>(
             if mask == 0 {
                 continue;
             }
-            let mut t8 = [0.0f32; WIDTH];
-            _mm256_storeu_ps(t8.as_mut_ptr(), t);
+            let t8 = t.to_array();
             while mask != 0 {
                 let lane = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
@@ -439,27 +405,67 @@ unsafe fn leaf<const C: bool>(
     false
 }
 
-/// Closest hits of the packet. Each lane's candidates (with `C`, every
-/// triangle within the conservative test's error bound) nearer than its
-/// closest so far go to `accept(lane, id, t)`: `Some(t')` takes the
-/// candidate with the new limit `t'`, `None` rejects it.
+/// Closest hits of the packet of `rays` over tree `w`, with the error
+/// bounds of `reach` (fields in that order: `w`, `rays`, `reach`,
+/// `accept`), or `None` if they make no packet ([`Packet::new`]), as an
+/// [`Avx2Job`]. Each lane's candidates (with `C`, every triangle within
+/// the conservative test's error bound) nearer than its closest so far go
+/// to `accept(lane, id, t)`: `Some(t')` takes the candidate with the new
+/// limit `t'`, `None` rejects it.
+pub(crate) struct PacketClosestJob<'a, F, const C: bool>(
+    pub &'a Wide,
+    pub &'a [Ray32],
+    pub Option<f32>,
+    pub &'a mut F,
+);
+
+impl<F: FnMut(usize, u32, f32) -> Option<f32>, const C: bool> Avx2Job
+    for PacketClosestJob<'_, F, C>
+{
+    type Out = Option<PacketHits>;
+    #[inline(always)]
+    fn run(self, cpu: Avx2) -> Option<PacketHits> {
+        let PacketClosestJob(w, rays, reach, accept) = self;
+        let p = Packet::new(cpu, w, rays, reach)?;
+        Some(closest::<C>(w, &p, accept))
+    }
+}
+
+/// Any hits of the packet (fields as in [`PacketClosestJob`]), bit `l` for
+/// lane `l`, or `None` if the rays make no packet, as an [`Avx2Job`]: the
+/// lanes for which `accept(lane, id, t)` took a candidate.
+pub(crate) struct PacketOccludedJob<'a, F, const C: bool>(
+    pub &'a Wide,
+    pub &'a [Ray32],
+    pub Option<f32>,
+    pub &'a mut F,
+);
+
+impl<F: FnMut(usize, u32, f32) -> bool, const C: bool> Avx2Job for PacketOccludedJob<'_, F, C> {
+    type Out = Option<u32>;
+    #[inline(always)]
+    fn run(self, cpu: Avx2) -> Option<u32> {
+        let PacketOccludedJob(w, rays, reach, accept) = self;
+        let p = Packet::new(cpu, w, rays, reach)?;
+        Some(occluded::<C>(w, &p, accept))
+    }
+}
+
+/// Closest hits of the packet (see [`PacketClosestJob`]).
 ///
 /// Inner nodes are tested once for the packet, by intervals; leaves lane
 /// by lane. The traversal is the single ray's (nearest child first, stack
 /// entries culled by their entry distance) with the packet's farthest
-/// lane end as the ray's end.
-///
-/// # Safety
-/// The CPU must have AVX2 and FMA; `w` must have nodes.
-#[target_feature(enable = "avx2,fma")]
-pub(crate) unsafe fn closest<const C: bool>(
+/// lane end as the ray's end. `w` must have nodes.
+#[inline(always)]
+fn closest<const C: bool>(
     w: &Wide,
     p: &Packet,
     mut accept: impl FnMut(usize, u32, f32) -> Option<f32>,
 ) -> PacketHits {
-    let mut tfar = [0.0f32; WIDTH];
-    _mm256_storeu_ps(tfar.as_mut_ptr(), p.tmax);
-    let mut limit = hmax(p.tmax);
+    let cpu = p.cpu;
+    let mut tfar = p.tri.tmax.to_array();
+    let mut limit = p.tri.tmax.hmax();
     let mut best = [u32::MAX; WIDTH];
     // (child, entry distance bound, lanes entering).
     let mut stack = [(0u32, 0.0f32, 0u32); STACK];
@@ -476,17 +482,16 @@ pub(crate) unsafe fn closest<const C: bool>(
                 m &= m - 1;
                 let prep = p.lane(lane, tfar[lane]);
                 let mut acc = |id, t| accept(lane, id, t);
-                let (t, b) = subtree_closest::<Avx2, C>(w, &prep, r, &mut acc);
+                let (t, b) = subtree_closest::<Avx2, C>(cpu, w, &prep, r, &mut acc);
                 if b != u32::MAX {
                     (tfar[lane], best[lane]) = (t, b);
                 }
             }
-            limit = hmax(_mm256_loadu_ps(tfar.as_ptr()));
+            limit = F8::new(cpu, &tfar).hmax();
         } else if !is_leaf(r) {
             let node = &w.nodes[r as usize];
-            let (mut mask, dist) = interval_node(node, &p.ia, limit);
-            let far = _mm256_loadu_ps(tfar.as_ptr());
-            let entering = entered(node, &mut mask, p, far);
+            let (mut mask, dist) = interval_node(cpu, node, &p.ia, limit);
+            let entering = entered(node, &mut mask, p, F8::new(cpu, &tfar));
             if mask != 0 {
                 let i = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
@@ -496,13 +501,13 @@ pub(crate) unsafe fn closest<const C: bool>(
                 }
                 // Push all, sort them far to near, take the nearest.
                 let base = sp;
-                Avx2::prefetch(w, node.child[i]);
+                cpu.prefetch(w, node.child[i]);
                 stack[sp] = (node.child[i], dist[i], entering[i]);
                 sp += 1;
                 while mask != 0 {
                     let k = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
-                    Avx2::prefetch(w, node.child[k]);
+                    cpu.prefetch(w, node.child[k]);
                     stack[sp] = (node.child[k], dist[k], entering[k]);
                     sp += 1;
                 }
@@ -525,7 +530,7 @@ pub(crate) unsafe fn closest<const C: bool>(
                 false
             });
             if found {
-                limit = hmax(_mm256_loadu_ps(tfar.as_ptr()));
+                limit = F8::new(cpu, &tfar).hmax();
             }
         }
         // Pop the next entry nearer than the farthest lane end.
@@ -543,23 +548,20 @@ pub(crate) unsafe fn closest<const C: bool>(
     }
 }
 
-/// Any hits of the packet: the lanes for which `accept(lane, id, t)` took
-/// a candidate. A lane stops at its first; inner nodes are tested by
-/// intervals, as in [`closest`], over the lanes still running.
-///
-/// # Safety
-/// As for [`closest`].
-#[target_feature(enable = "avx2,fma")]
-pub(crate) unsafe fn occluded<const C: bool>(
+/// Any hits of the packet (see [`PacketOccludedJob`]). A lane stops at its
+/// first; inner nodes are tested by intervals, as in [`closest`], over the
+/// lanes still running.
+#[inline(always)]
+fn occluded<const C: bool>(
     w: &Wide,
     p: &Packet,
     mut accept: impl FnMut(usize, u32, f32) -> bool,
 ) -> u32 {
+    let cpu = p.cpu;
     let mut done = 0u32;
     // Finished lanes get an empty range, so they enter no more boxes.
-    let mut tfar = [0.0f32; WIDTH];
-    _mm256_storeu_ps(tfar.as_mut_ptr(), p.tmax);
-    let mut limit = hmax(p.tmax);
+    let mut tfar = p.tri.tmax.to_array();
+    let mut limit = p.tri.tmax.hmax();
     let mut stack = [(0u32, 0u32); STACK];
     let mut sp = 0usize;
     let mut cur = (0u32, p.lanes);
@@ -574,7 +576,7 @@ pub(crate) unsafe fn occluded<const C: bool>(
                 let lane = m.trailing_zeros() as usize;
                 m &= m - 1;
                 let prep = p.lane(lane, tfar[lane]);
-                if subtree_occluded::<Avx2, C>(w, &prep, r, |id, t| accept(lane, id, t)) {
+                if subtree_occluded::<Avx2, C>(cpu, w, &prep, r, |id, t| accept(lane, id, t)) {
                     done |= 1 << lane;
                     tfar[lane] = f32::NEG_INFINITY;
                 }
@@ -584,12 +586,11 @@ pub(crate) unsafe fn occluded<const C: bool>(
             }
         } else if lanes != 0 && !is_leaf(r) {
             let node = &w.nodes[r as usize];
-            let (mut mask, _) = interval_node(node, &p.ia, limit);
-            let far = _mm256_loadu_ps(tfar.as_ptr());
-            let entering = entered(node, &mut mask, p, far);
+            let (mut mask, _) = interval_node(cpu, node, &p.ia, limit);
+            let entering = entered(node, &mut mask, p, F8::new(cpu, &tfar));
             if mask != 0 {
                 let entry = |k: usize| (node.child[k], (node.child[k], entering[k]));
-                let i = push_any_order::<Avx2, _>(w, mask, &mut stack, &mut sp, entry);
+                let i = push_any_order(cpu, w, mask, &mut stack, &mut sp, entry);
                 cur = (node.child[i], entering[i]);
                 continue;
             }
@@ -607,7 +608,7 @@ pub(crate) unsafe fn occluded<const C: bool>(
             }
         }
         if done != before {
-            limit = hmax(_mm256_loadu_ps(tfar.as_ptr()));
+            limit = F8::new(cpu, &tfar).hmax();
         }
         if sp == 0 {
             return done;

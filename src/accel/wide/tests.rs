@@ -1,20 +1,92 @@
-//! The packet traversal answers each lane exactly as the single-ray
-//! traversal answers that ray: the same hit, at the same distance, bit for
-//! bit; whole batches (packets and streams mixed) likewise; and the
-//! renderer's f64-decided packets give the same hits as its single queries,
-//! ties included.
+//! The f32 fast path's guarantees: watertight on a closed mesh (AVX2 and
+//! portable kernels alike); each lane of a packet answers as its ray
+//! traced alone, bit for bit; whole batches (packets and streams mixed)
+//! likewise; and which runs of rays count as coherent.
 
 use glam::{DVec3, Vec3};
-use phongref::accel::wide::{coherent, Hit32, Wide, PACKET};
-use phongref::accel::{Accel, Hit, Prim, Ray32, Ray64};
-use phongref::bvhbench::{self, Lcg, Mesh};
-use phongref::geometry::{Geometry, Sphere, Triangle};
+
+use super::{coherent, Hit32, Ray32, Wide, PACKET};
+use crate::accel::{Accel, Ray64};
+use crate::bvhbench::{self, Lcg, Mesh};
 
 /// The f32 wide BVH of `mesh`, as the benchmark builds it.
 fn wide(mesh: &Mesh) -> Wide {
     Accel::build(&bvhbench::geometry(mesh), 4.0)
         .triangles()
         .clone()
+}
+
+/// Rays from outside aimed exactly at every vertex and every edge midpoint
+/// of the closed icosphere, from roughly above the point (a ray at a point
+/// on the silhouette may graze past it, legitimately).
+fn rays_at_vertices_and_edges(mesh: &Mesh) -> Vec<(DVec3, DVec3)> {
+    let mut targets = vec![];
+    for tri in &mesh.indices {
+        for k in 0..3 {
+            let a = Vec3::from(mesh.positions[tri[k] as usize]).as_dvec3();
+            let b = Vec3::from(mesh.positions[tri[(k + 1) % 3] as usize]).as_dvec3();
+            targets.push(a);
+            targets.push((a + b) / 2.0);
+        }
+    }
+    let mut g = Lcg(7);
+    targets
+        .into_iter()
+        .map(|t| {
+            let jitter = DVec3::new(
+                g.next_f32() as f64 - 0.5,
+                g.next_f32() as f64 - 0.5,
+                g.next_f32() as f64 - 0.5,
+            );
+            let o = t.normalize() * 3.0 + jitter;
+            (o, (t - o).normalize())
+        })
+        .collect()
+}
+
+#[test]
+fn fast_path_is_watertight_on_a_closed_mesh() {
+    let mesh = bvhbench::icosphere(3);
+    let g = bvhbench::geometry(&mesh);
+    let accel = Accel::build(&g, 5.0);
+    let wide = accel.triangles();
+    let mut misses = [0; 5];
+    for (o, d) in rays_at_vertices_and_edges(&mesh) {
+        let r32 = Ray32 {
+            origin: o.as_vec3().to_array(),
+            dir: d.as_vec3().to_array(),
+            tmin: 0.0,
+            tmax: f32::INFINITY,
+        };
+        misses[0] += wide.closest(&r32).is_none() as u32;
+        misses[1] += wide.closest_scalar(&r32).is_none() as u32;
+        misses[2] += !wide.occluded(&r32) as u32;
+        misses[3] += !wide.occluded_scalar(&r32) as u32;
+        let ray = Ray64::new(o, d);
+        misses[4] += accel.closest(&g, &ray, 0.0, f64::INFINITY).is_none() as u32;
+    }
+    assert_eq!(
+        misses, [0; 5],
+        "f32 closest (AVX2, scalar), f32 any hit (AVX2, scalar), f64 closest"
+    );
+}
+
+#[test]
+fn stream_traversal_equals_one_ray_at_a_time() {
+    let mesh = bvhbench::noisy_grid(30);
+    let wide = wide(&mesh);
+    let w = bvhbench::Workloads::new(&mesh);
+    for rays in [&w.primary[..50_000], &w.shadow[..], &w.incoherent[..50_000]] {
+        let mut hits = vec![Hit32::MISS; rays.len()];
+        wide.closest_batch(rays, &mut hits);
+        let mut occluded = vec![false; rays.len()];
+        wide.occluded_batch(rays, &mut occluded);
+        for (k, r) in rays.iter().enumerate() {
+            let one = wide.closest(r);
+            assert_eq!(one.map(|h| h.0), hits[k].t.is_finite().then_some(hits[k].t));
+            assert_eq!(wide.occluded(r), occluded[k], "ray {k}");
+        }
+    }
 }
 
 /// Packets of every size from 1 to [`PACKET`], cut from `rays` in order.
@@ -117,92 +189,4 @@ fn camera_and_shadow_rays_are_coherent_and_random_rays_are_not() {
     assert!(share(&w.shadow) > 0.95, "{}", share(&w.shadow));
     assert_eq!(share(&w.incoherent), 0.0);
     assert!(!coherent(&w.primary[..1]), "one ray is not a packet");
-}
-
-/// A flat grid of `n` x `n` cells in the plane z = 0, two triangles each,
-/// plus a sphere above it: rays aimed at grid vertices hit up to six
-/// triangles at exactly the same distance.
-fn flat_scene(n: usize) -> Geometry {
-    let p = |i: usize, j: usize| DVec3::new(i as f64 / n as f64, j as f64 / n as f64, 0.0);
-    let mut triangles = vec![];
-    for i in 0..n {
-        for j in 0..n {
-            let corners = [p(i, j), p(i + 1, j), p(i + 1, j + 1), p(i, j + 1)];
-            for t in [[0, 1, 2], [0, 2, 3]] {
-                triangles.push(Triangle {
-                    p: t.map(|k| corners[k]),
-                    n: [DVec3::Z; 3],
-                    material: 0,
-                });
-            }
-        }
-    }
-    let spheres = vec![Sphere {
-        center: DVec3::new(0.7, 0.7, 0.3),
-        radius: 0.1,
-        material: 0,
-    }];
-    Geometry { triangles, spheres }
-}
-
-#[test]
-fn renderer_packets_equal_single_queries_ties_included() {
-    let n = 16;
-    let g = flat_scene(n);
-    let accel = Accel::build(&g, 4.0);
-    let eye = DVec3::new(0.45, 0.55, 2.0);
-    let mut rng = Lcg(3);
-    // Rays at grid vertices (ties between triangles), at random points, and
-    // at the sphere.
-    let mut targets = vec![];
-    for i in 0..=n {
-        for j in 0..=n {
-            targets.push(DVec3::new(i as f64, j as f64, 0.0) / n as f64);
-            let (u, v) = (rng.next_f32() as f64, rng.next_f32() as f64);
-            targets.push(DVec3::new(u, v, 0.0));
-        }
-    }
-    targets.push(DVec3::new(0.7, 0.7, 0.3));
-    let rays: Vec<(Ray64, f64, f64)> = targets
-        .iter()
-        .map(|&t| (Ray64::new(eye, (t - eye).normalize()), 0.0, f64::INFINITY))
-        .collect();
-    let (mut ties, mut spheres) = (0, 0);
-    for group in rays.chunks(PACKET) {
-        let mut out = vec![None; group.len()];
-        accel.closest_packet(&g, group, &mut out);
-        for ((ray, t0, t1), packet) in group.iter().zip(&out) {
-            let single: Option<Hit> = accel.closest(&g, ray, *t0, *t1);
-            let (a, b) = (
-                packet.expect("every ray hits"),
-                single.expect("every ray hits"),
-            );
-            assert_eq!((a.t, a.prim, a.bary), (b.t, b.prim, b.bary));
-            match a.prim {
-                Prim::Sphere(_) => spheres += 1,
-                Prim::Triangle(id) => {
-                    // The lowest id among the triangles hit at that distance.
-                    let tied: Vec<usize> = (0..g.triangles.len())
-                        .filter(|&k| {
-                            ray.triangle(&g.triangles[k].p, 0.0, f64::INFINITY)
-                                .is_some_and(|h| h.0 == a.t)
-                        })
-                        .collect();
-                    assert_eq!(tied[0], id as usize);
-                    ties += (tied.len() > 1) as u32;
-                }
-            }
-        }
-    }
-    assert!(ties > 100, "only {ties} rays met tied triangles");
-    assert!(spheres > 0);
-    // A packet from a point inside the grid's plane, along it, finds
-    // nothing it should not.
-    let along = Ray64::new(DVec3::new(0.5, 0.5, 0.0), Vec3::X.as_dvec3());
-    let mut out = [None];
-    accel.closest_packet(&g, &[(along, 0.0, 10.0)], &mut out);
-    assert_eq!(
-        out[0].map(|h| h.t),
-        accel.closest(&g, &along, 0.0, 10.0).map(|h| h.t)
-    );
 }
