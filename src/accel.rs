@@ -4,7 +4,8 @@
 //!
 //! Promise: [`Accel`]'s answers are those of an all-f64 traversal, whatever
 //! the CPU, the thread count, or whether a ray is traced alone or in a
-//! packet.
+//! packet: single and packet queries share their acceptance rules
+//! (`take_nearer`, `triangle_blocks`, `sphere_blocks`).
 //!
 //! Traversal is single precision; boxes are padded so that the f32
 //! rounding of a ray cannot cull a primitive the f64 ray hits, and the f32
@@ -25,7 +26,7 @@ pub(crate) mod wide;
 mod tests;
 
 pub use wide::Ray32;
-use wide::{BuildParams, Wide, PACKET};
+use wide::{BuildParams, Prep, Wide, PACKET};
 
 use crate::geometry::{Geometry, Sphere, Triangle};
 
@@ -237,9 +238,15 @@ impl Accel {
 
     /// The nearest hit with `t` in (`t_min`, `t_max`).
     pub fn closest(&self, g: &Geometry, ray: &Ray64, t_min: f64, t_max: f64) -> Option<Hit> {
-        let mut out = [None];
-        self.closest_packet(g, &[(*ray, t_min, t_max)], &mut out);
-        out[0]
+        let mut best = None;
+        if self.triangles > 0 {
+            let (p, slack) = self.prep(ray, t_min, t_max);
+            let q = (*ray, t_min, t_max);
+            let accept = |id, _| take_nearer(g, &q, &mut best, id, slack);
+            self.wide.closest_with::<true>(&p, accept);
+        }
+        self.nearer_sphere(g, ray, t_min, t_max, &mut best);
+        best
     }
 
     /// [`Accel::closest`] of up to eight rays `(ray, t_min, t_max)`, traced
@@ -259,11 +266,7 @@ impl Accel {
         out.fill(None);
         if self.triangles > 0 && !rays.is_empty() {
             let (r32, slack) = self.f32_rays(rays.iter().map(|&(r, t0, t1)| (r, t0, t1)));
-            let accept = |l: usize, id: u32, _| {
-                let (ray, t_min, t_max) = &rays[l];
-                out[l] = Some(nearer_triangle(g, ray, *t_min, *t_max, out[l], id)?);
-                out[l].map(|h| widen(h.t, slack[l]))
-            };
+            let accept = |l: usize, id, _| take_nearer(g, &rays[l], &mut out[l], id, slack[l]);
             let mut unused = [None; PACKET];
             let n = rays.len();
             let reach = Some(self.reach);
@@ -284,7 +287,17 @@ impl Accel {
         t_max: f64,
         skip: Option<Prim>,
     ) -> bool {
-        self.occluded_packet(g, &[(*ray, t_min, t_max, skip)]) != 0
+        let q = (*ray, t_min, t_max, skip);
+        if self.triangles > 0 {
+            let (p, _) = self.prep(ray, t_min, t_max);
+            if self
+                .wide
+                .occluded_with::<true>(&p, |id, _| triangle_blocks(g, &q, id))
+            {
+                return true;
+            }
+        }
+        self.sphere_blocks(g, &q)
     }
 
     /// [`Accel::occluded`] of up to eight queries traced together (fastest
@@ -304,6 +317,13 @@ impl Accel {
         mask | wide::lane_mask(n, |l| {
             mask & (1 << l) == 0 && self.sphere_blocks(g, &queries[l])
         })
+    }
+
+    /// [`Accel::f32_ray`] prepared for the conservative test.
+    #[inline]
+    fn prep(&self, ray: &Ray64, t_min: f64, t_max: f64) -> (Prep, f32) {
+        let (r, slack) = self.f32_ray(ray, t_min, t_max);
+        (Prep::new(&r).with_error(self.reach), slack)
     }
 
     /// The f32 rays of `rays` (at most [`PACKET`]) for the conservative
@@ -400,6 +420,21 @@ fn triangle_blocks(g: &Geometry, &(ray, t_min, t_max, skip): &Query, id: u32) ->
         && ray
             .triangle(&g.triangles[id as usize].p, t_min, t_max)
             .is_some()
+}
+
+/// Makes triangle `id` the query's `best` if its exact hit is nearer
+/// ([`nearer_triangle`]): then the traversal's new f32 limit, `best`'s `t`
+/// widened by the query's `slack`; else `None`. The one acceptance rule of
+/// single and packet closest-hit queries.
+fn take_nearer(
+    g: &Geometry,
+    &(ray, t_min, t_max): &(Ray64, f64, f64),
+    best: &mut Option<Hit>,
+    id: u32,
+    slack: f32,
+) -> Option<f32> {
+    *best = Some(nearer_triangle(g, &ray, t_min, t_max, *best, id)?);
+    best.map(|h| widen(h.t, slack))
 }
 
 /// The exact hit of triangle `id` if it is nearer than `best`, or as

@@ -47,7 +47,7 @@ mod tests;
 pub(crate) use batch::{coherent, Hit32};
 pub(crate) use node::BuildParams;
 use node::{Node8, Tri4};
-use prep::Prep;
+pub(crate) use prep::Prep;
 pub use prep::Ray32;
 
 use kernels::Job;

@@ -9,7 +9,7 @@
 
 use super::lanes::{Lanes, Portable, Scalar};
 use super::node::{Node8, Tri4};
-use super::prep::{plane, Prep};
+use super::prep::{plane, Axis, Prep};
 use super::watertight::{self, RayLanes};
 use super::Wide;
 
@@ -23,7 +23,7 @@ pub(crate) trait Kernels: Copy {
     /// Plane `k` of the child boxes of `n`.
     fn plane(self, n: &Node8, k: usize) -> Self::F8;
     /// Coordinate `axis` of vertex `i` of the triangles of `b`.
-    fn vertex(self, b: &Tri4, i: usize, axis: usize) -> Self::F4;
+    fn vertex(self, b: &Tri4, i: usize, axis: Axis) -> Self::F4;
     /// Starts loading child `r` (a node or a leaf's first block) into cache.
     #[inline(always)]
     fn prefetch(self, _w: &Wide, _r: u32) {}
@@ -47,8 +47,8 @@ impl Kernels for Scalar {
         Portable::new(self, n.b[k])
     }
     #[inline(always)]
-    fn vertex(self, b: &Tri4, i: usize, axis: usize) -> Portable<4> {
-        Portable::new(self, b.v[i][axis])
+    fn vertex(self, b: &Tri4, i: usize, axis: Axis) -> Portable<4> {
+        Portable::new(self, b.v[i][axis.get()])
     }
 }
 
@@ -129,7 +129,7 @@ pub(crate) fn tri4<K: Kernels, const CONSERVATIVE: bool>(
         [k.vertex(b, 2, kx), k.vertex(b, 2, ky), k.vertex(b, 2, kz)],
     ];
     let ray = RayLanes {
-        org: splat3::<K::F4>(k, [p.org[kx], p.org[ky], p.org[kz]]),
+        org: splat3::<K::F4>(k, [p.org[kx.get()], p.org[ky.get()], p.org[kz.get()]]),
         shear: splat3::<K::F4>(k, p.shear),
         tmin: K::F4::splat(k, p.tmin),
         tmax: K::F4::splat(k, tmax),

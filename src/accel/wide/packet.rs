@@ -23,7 +23,7 @@
 use super::kernels::{slabs, Kernels, SlabRay};
 use super::lanes::Lanes;
 use super::node::{is_leaf, leaf_range, Node8, Tri4};
-use super::prep::{plane, Prep, Ray32, PREP_ERROR_SCALE, PREP_TINY};
+use super::prep::{plane, Axis, Prep, Ray32, PREP_ERROR_SCALE, PREP_TINY};
 use super::simd::{Avx2, Avx2Job, F8};
 use super::traverse::{push_any_order, sort_far_to_near, subtree_closest, subtree_occluded, STACK};
 use super::watertight::{self, RayLanes};
@@ -41,7 +41,7 @@ pub(crate) struct Packet {
     /// The lanes' side of the triangle test, with their own ends `tmax`.
     tri: RayLanes<F8>,
     /// The axis permutation of the triangle test, common to the lanes.
-    k: [usize; 3],
+    k: [Axis; 3],
     /// Lanes holding a ray.
     lanes: u32,
     /// The interval bounds of the whole packet.
@@ -140,7 +140,7 @@ impl Packet {
                 tmax,
                 delta,
             },
-            k: [kx, ky, kz],
+            k: [Axis::of(kx), Axis::of(ky), Axis::of(kz)],
             lanes: used,
             ia: Interval::new(cpu, w, o, rdir, near, far, tmin.hmin()),
         })
@@ -151,7 +151,7 @@ impl Packet {
     fn lane(&self, l: usize, tmax: f32) -> Prep {
         let mut org = [0.0; 3];
         for (i, &k) in self.k.iter().enumerate() {
-            org[k] = self.tri.org[i].to_array()[l];
+            org[k.get()] = self.tri.org[i].to_array()[l];
         }
         Prep {
             rdir: lane3(self.slab.rdir, l),
@@ -329,9 +329,9 @@ fn triangle<const C: bool>(b: &Tri4, l: usize, p: &Packet, tfar: F8) -> (u32, F8
 fn vertex(p: &Packet, b: &Tri4, i: usize, l: usize) -> [F8; 3] {
     let [kx, ky, kz] = p.k;
     [
-        F8::splat(p.cpu, b.v[i][kx][l]),
-        F8::splat(p.cpu, b.v[i][ky][l]),
-        F8::splat(p.cpu, b.v[i][kz][l]),
+        F8::splat(p.cpu, b.v[i][kx.get()][l]),
+        F8::splat(p.cpu, b.v[i][ky.get()][l]),
+        F8::splat(p.cpu, b.v[i][kz.get()][l]),
     ]
 }
 

@@ -47,7 +47,7 @@ pub(crate) struct Prep {
     pub far: [usize; 3],
     /// The axis permutation of the watertight test: x, y, then the
     /// dominant axis z.
-    pub k: [usize; 3],
+    pub k: [Axis; 3],
     /// Shear constants `(dx/dz, dy/dz, 1/dz)` in permuted axes.
     pub shear: [f32; 3],
     /// Origin.
@@ -61,7 +61,39 @@ pub(crate) struct Prep {
     pub delta: f32,
 }
 
+/// An axis: below three by its type, so that indexing an array of three
+/// with it needs no bounds check (the kernels load a block's vertex lanes
+/// by the ray's axis permutation).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub(crate) enum Axis {
+    X = 0,
+    Y = 1,
+    Z = 2,
+}
+
+impl Axis {
+    /// Axis `k` (0, 1 or 2).
+    #[inline(always)]
+    pub(crate) fn of(k: usize) -> Axis {
+        debug_assert!(k < 3);
+        match k {
+            0 => Axis::X,
+            1 => Axis::Y,
+            _ => Axis::Z,
+        }
+    }
+
+    /// Its index.
+    #[inline(always)]
+    pub(crate) fn get(self) -> usize {
+        self as usize
+    }
+}
+
 impl Prep {
+    /// The preparation of `r` for the exact (not conservative) test.
+    #[inline]
     pub(crate) fn new(r: &Ray32) -> Prep {
         const TINY: f32 = PREP_TINY;
         let d = r.dir;
@@ -101,7 +133,7 @@ impl Prep {
             org_rdir,
             near,
             far,
-            k: [kx, ky, kz],
+            k: [Axis::of(kx), Axis::of(ky), Axis::of(kz)],
             shear,
             org: r.origin,
             tmin: r.tmin,
@@ -114,6 +146,7 @@ impl Prep {
     /// origin, and the vertices, were rounded from f64 coordinates of
     /// magnitude at most `reach`: a few roundings of that size on each
     /// translated, sheared coordinate, with slack.
+    #[inline]
     pub(crate) fn with_error(mut self, reach: f32) -> Prep {
         let s = 1.0 + self.shear[0].abs() + self.shear[1].abs();
         self.delta = reach * s * PREP_ERROR_SCALE;
@@ -121,6 +154,7 @@ impl Prep {
     }
 
     /// The [`Prep`] of `r`, with the error bound of `reach` if given.
+    #[inline]
     pub(crate) fn of(r: &Ray32, reach: Option<f32>) -> Prep {
         let p = Prep::new(r);
         match reach {

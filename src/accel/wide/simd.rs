@@ -14,7 +14,7 @@ use std::arch::x86_64::*;
 use super::kernels::{Job, Kernels};
 use super::lanes::Lanes;
 use super::node::{is_leaf, leaf_range, Node8, Tri4};
-use super::prep::Ray32;
+use super::prep::{Axis, Ray32};
 use super::Wide;
 
 /// Proof that this CPU has AVX2 and FMA.
@@ -160,8 +160,8 @@ impl Kernels for Avx2 {
     }
 
     #[inline(always)]
-    fn vertex(self, b: &Tri4, i: usize, axis: usize) -> F4 {
-        let lanes: &[f32; 4] = &b.v[i][axis];
+    fn vertex(self, b: &Tri4, i: usize, axis: Axis) -> F4 {
+        let lanes: &[f32; 4] = &b.v[i][axis.get()];
         // SAFETY: AVX2 (the witness); a block is 16-byte aligned and its
         // lanes 16 bytes each, so `lanes` is 16-byte aligned.
         F4(detected!(_mm_load_ps(lanes.as_ptr())))
