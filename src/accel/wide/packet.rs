@@ -19,6 +19,10 @@
 //!
 //! Safe code on the [`F8`] lanes; [`PacketClosestJob`] and
 //! [`PacketOccludedJob`] run it compiled for AVX2 (`simd::Avx2::run`).
+//!
+//! (About 600 lines, one file on purpose: the packet's set-up, its
+//! interval and lane tests and its two traversals share the private
+//! [`Packet`] and [`Interval`], and none is of use without the others.)
 
 use super::kernels::{slabs, Kernels, SlabRay};
 use super::lanes::Lanes;

@@ -169,12 +169,12 @@ impl Kernels for Avx2 {
 
     #[inline(always)]
     fn prefetch(self, w: &Wide, r: u32) {
-        let p = if is_leaf(r) {
-            let (first, _) = leaf_range(r);
-            w.blocks.as_ptr().wrapping_add(first) as *const i8
-        } else {
-            w.nodes.as_ptr().wrapping_add(r as usize) as *const i8
-        };
+        // Both addresses, then a choice without a branch: whether a child
+        // is a leaf is what a branch predictor cannot guess.
+        let (first, _) = leaf_range(r);
+        let leaf = w.blocks.as_ptr().wrapping_add(first) as *const i8;
+        let node = w.nodes.as_ptr().wrapping_add(r as usize) as *const i8;
+        let p = if is_leaf(r) { leaf } else { node };
         for line in 0..4 {
             // SAFETY: a prefetch is a hint for any address; it never faults.
             detected!(_mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(64 * line)));
