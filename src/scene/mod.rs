@@ -242,7 +242,10 @@ impl Scene {
             }
             values.push(m.shininess);
         }
-        values.iter().filter(|v| v.abs() > f64::from(f32::MAX)).count() as u64
+        values
+            .iter()
+            .filter(|v| v.abs() > f64::from(f32::MAX))
+            .count() as u64
     }
 
     /// The scene file and every mesh it reads: what an output must not
