@@ -105,13 +105,15 @@ impl Film {
                 AttributeValue::Text(Text::from(v.as_str())),
             );
         }
-        write_atomic(path, |file| {
-            image
-                .write()
-                .non_parallel()
-                .to_buffered(file)
-                .map_err(|e| std::io::Error::other(e.to_string()))
-        })
+        let mut bytes = std::io::Cursor::new(Vec::new());
+        image
+            .write()
+            .non_parallel()
+            .to_buffered(&mut bytes)
+            .map_err(|e| crate::Error::Internal(format!("cannot encode the EXR: {e}")))?;
+        let mut bytes = bytes.into_inner();
+        sort_header_attributes(&mut bytes)?;
+        write_atomic(path, |file| file.write_all(&bytes))
     }
 
     /// Writes an 8-bit RGB PNG: `floor(255 * clamp(v, 0, 1) + 0.5)`, or the
@@ -328,6 +330,42 @@ pub fn check_output(path: &Path) -> Result<()> {
 /// Writes through `write` to a temporary file next to `path`, then renames it
 /// over `path`. On any error the temporary file is removed and `path` is
 /// untouched.
+/// Puts the attributes of a single-part EXR header in name order.
+///
+/// The exr crate writes custom attributes in hash-map order, which changes
+/// from run to run, so the same image would not give the same bytes.
+/// Permuting whole attributes keeps the header's length, so the offset
+/// table and pixel data after it stay valid.
+fn sort_header_attributes(bytes: &mut [u8]) -> Result<()> {
+    let malformed =
+        || Error::Internal("the EXR encoder wrote a header phongref cannot read".into());
+    let cstr_end = |from: usize| bytes[from..].iter().position(|&b| b == 0).map(|n| from + n);
+    let start = 8; // magic number and version field
+    let mut attributes: Vec<(usize, usize, usize)> = Vec::new(); // start, name end, end
+    let mut pos = start;
+    while *bytes.get(pos).ok_or_else(malformed)? != 0 {
+        let name_end = cstr_end(pos).ok_or_else(malformed)?;
+        let type_end = cstr_end(name_end + 1).ok_or_else(malformed)?;
+        let size = bytes
+            .get(type_end + 1..type_end + 5)
+            .ok_or_else(malformed)?;
+        let size = u32::from_le_bytes(size.try_into().map_err(|_| malformed())?) as usize;
+        let end = type_end + 5 + size;
+        if end > bytes.len() {
+            return Err(malformed());
+        }
+        attributes.push((pos, name_end, end));
+        pos = end;
+    }
+    attributes.sort_by(|a, b| bytes[a.0..a.1].cmp(&bytes[b.0..b.1]));
+    let sorted: Vec<u8> = attributes
+        .iter()
+        .flat_map(|&(from, _, to)| bytes[from..to].iter().copied())
+        .collect();
+    bytes[start..pos].copy_from_slice(&sorted);
+    Ok(())
+}
+
 pub(crate) fn write_atomic(
     path: &Path,
     write: impl FnOnce(&mut std::io::BufWriter<&mut std::fs::File>) -> std::io::Result<()>,

@@ -227,3 +227,47 @@ fn png_quantisation_follows_the_contract() {
     assert_eq!(img.get_pixel(0, 0).0, [64, 128, 255]);
     assert_eq!(img.get_pixel(1, 0).0, [0, 0, 0]);
 }
+
+/// The same image gives the same file bytes, header included: the exr crate
+/// keeps custom attributes in a hash map, whose order changes between map
+/// instances and runs, and phongref puts them in name order. Written by two
+/// processes (each with its own hash seeds) and several times in one.
+#[test]
+fn exr_files_are_the_same_bytes_on_every_write() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = common::reference_dir().join("single_sphere.toml");
+    let mut files = Vec::new();
+    for k in 0..2 {
+        let out = dir.path().join(format!("cli{k}.exr"));
+        let run = common::phongref(&[
+            "render",
+            scene.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        common::assert_success(&run);
+        files.push(out);
+    }
+    let (film, prepared) = render_file(&scene);
+    let attributes = exr_attributes(&prepared.scene, "test");
+    assert_eq!(attributes.len(), 4, "several attributes, so order can vary");
+    for k in 0..6 {
+        let out = dir.path().join(format!("lib{k}.exr"));
+        film.write_exr(&out, &attributes).unwrap();
+        files.push(out);
+    }
+    let bytes: Vec<Vec<u8>> = files.iter().map(|f| std::fs::read(f).unwrap()).collect();
+    assert_eq!(bytes[0], bytes[1], "two CLI runs differ");
+    for (k, b) in bytes[3..].iter().enumerate() {
+        assert_eq!(
+            &bytes[2],
+            b,
+            "library write {} differs from the first",
+            k + 1
+        );
+    }
+    let read = Film::read_exr_attributes(&files[2]).unwrap();
+    for (key, value) in &attributes {
+        assert_eq!(read.get(key), Some(value), "{key} survives the reordering");
+    }
+}
