@@ -41,23 +41,16 @@ pub fn run(a: CompareArgs) -> Result<ExitCode> {
 
 /// The idiff thresholds asked for, if any idiff option was given.
 fn idiff_thresholds(a: &CompareArgs) -> Option<oracle::IdiffThresholds> {
-    let given = a.fail.is_some()
-        || a.failpercent.is_some()
-        || a.hardfail.is_some()
-        || a.allowfailures.is_some()
-        || a.warn.is_some()
-        || a.warnpercent.is_some()
-        || a.hardwarn.is_some();
-    let d = oracle::IdiffThresholds::default();
-    given.then(|| oracle::IdiffThresholds {
-        fail: a.fail.unwrap_or(d.fail),
-        fail_percent: a.failpercent.unwrap_or(d.fail_percent),
-        hard_fail: a.hardfail.unwrap_or(d.hard_fail),
-        warn: a.warn.unwrap_or(d.warn),
-        warn_percent: a.warnpercent.unwrap_or(d.warn_percent),
-        hard_warn: a.hardwarn.unwrap_or(d.hard_warn),
-        allow_failures: a.allowfailures.unwrap_or(d.allow_failures),
-    })
+    oracle::IdiffOptions {
+        fail: a.fail,
+        fail_percent: a.failpercent,
+        hard_fail: a.hardfail,
+        warn: a.warn,
+        warn_percent: a.warnpercent,
+        hard_warn: a.hardwarn,
+        allow_failures: a.allowfailures,
+    }
+    .thresholds()
 }
 
 fn options(a: &CompareArgs, reference: &Film) -> Result<oracle::Options> {
@@ -71,20 +64,15 @@ fn options(a: &CompareArgs, reference: &Film) -> Result<oracle::Options> {
     let mask = match &a.mask {
         None => oracle::Mask::All,
         Some(p) if p.is_empty() => oracle::Mask::ReferenceCoverage,
-        Some(p) if p == "interior" => oracle::Mask::Interior(1),
-        Some(p) if p.to_string_lossy().starts_with("interior=") => {
-            let n = p.to_string_lossy()["interior=".len()..].to_string();
-            let n = n.parse().map_err(|_| {
-                Error::Usage(format!("--mask interior=N: `{n}` is not a whole number"))
-            })?;
-            oracle::Mask::Interior(n)
-        }
-        Some(p) => {
-            let p = Path::new(p);
-            let mask = oracle::read_image(p, false)?;
-            oracle::check_same_size(reference, &name(&a.reference), &mask, &name(p))?;
-            oracle::Mask::Image(mask)
-        }
+        Some(p) => match oracle::Mask::interior_named(&p.to_string_lossy()) {
+            Some(interior) => interior.map_err(|e| Error::Usage(format!("--mask {e}")))?,
+            None => {
+                let p = Path::new(p);
+                let mask = oracle::read_image(p, false)?;
+                oracle::check_same_size(reference, &name(&a.reference), &mask, &name(p))?;
+                oracle::Mask::Image(mask)
+            }
+        },
     };
     Ok(oracle::Options {
         mask,

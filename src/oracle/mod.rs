@@ -46,7 +46,7 @@ pub use metrics::{psnr, MaxAt, Metrics, CHANNELS, REL_EPSILON};
 pub use testing::assert_close;
 pub use text::{fmt_g, json, report};
 pub use thresholds::{
-    IdiffThresholds, Limit, Metric, Thresholds, Verdict, IDIFF_DEFAULT_THRESHOLD,
+    IdiffOptions, IdiffThresholds, Limit, Metric, Thresholds, Verdict, IDIFF_DEFAULT_THRESHOLD,
 };
 
 use metrics::Sums;
@@ -71,6 +71,21 @@ pub enum Mask {
 }
 
 impl Mask {
+    /// The interior mask a word names, as `compare --mask` takes it:
+    /// `interior` (1 pixel) or `interior=N`; `None` for any other word
+    /// (the path of a mask image, say).
+    pub fn interior_named(spec: &str) -> Option<Result<Mask>> {
+        if spec == "interior" {
+            return Some(Ok(Mask::Interior(1)));
+        }
+        let n = spec.strip_prefix("interior=")?;
+        Some(
+            n.parse()
+                .map(Mask::Interior)
+                .map_err(|_| Error::Usage(format!("interior=N: `{n}` is not a whole number"))),
+        )
+    }
+
     /// Per-pixel inclusion for images like `reference`.
     pub(crate) fn select(&self, reference: &Film) -> Result<Vec<bool>> {
         let n = reference.alpha.len();

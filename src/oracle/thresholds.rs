@@ -77,6 +77,53 @@ impl Default for IdiffThresholds {
     }
 }
 
+/// idiff's options as a user gives them, each `None` when not given
+/// (`compare --fail 0.02 --failpercent 0.5`, or the same keywords from
+/// Python).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct IdiffOptions {
+    /// `-fail`.
+    pub fail: Option<f64>,
+    /// `-failpercent`.
+    pub fail_percent: Option<f64>,
+    /// `-hardfail`.
+    pub hard_fail: Option<f64>,
+    /// `-warn`.
+    pub warn: Option<f64>,
+    /// `-warnpercent`.
+    pub warn_percent: Option<f64>,
+    /// `-hardwarn`.
+    pub hard_warn: Option<f64>,
+    /// `-allowfailures`.
+    pub allow_failures: Option<u64>,
+}
+
+impl IdiffOptions {
+    /// The thresholds these options ask for, idiff's way: none at all when
+    /// no option is given (the comparison only measures), else the given
+    /// values with idiff's defaults for the rest.
+    pub fn thresholds(&self) -> Option<IdiffThresholds> {
+        let o = self;
+        let given = o.fail.is_some()
+            || o.fail_percent.is_some()
+            || o.hard_fail.is_some()
+            || o.warn.is_some()
+            || o.warn_percent.is_some()
+            || o.hard_warn.is_some()
+            || o.allow_failures.is_some();
+        let d = IdiffThresholds::default();
+        given.then(|| IdiffThresholds {
+            fail: o.fail.unwrap_or(d.fail),
+            fail_percent: o.fail_percent.unwrap_or(d.fail_percent),
+            hard_fail: o.hard_fail.unwrap_or(d.hard_fail),
+            warn: o.warn.unwrap_or(d.warn),
+            warn_percent: o.warn_percent.unwrap_or(d.warn_percent),
+            hard_warn: o.hard_warn.unwrap_or(d.hard_warn),
+            allow_failures: o.allow_failures.unwrap_or(d.allow_failures),
+        })
+    }
+}
+
 impl IdiffThresholds {
     pub(super) fn verdict(
         &self,
