@@ -75,3 +75,32 @@ pub fn exr_attributes(scene: &Scene, options: &str) -> Vec<(String, String)> {
         ("phongref:options".into(), options.into()),
     ]
 }
+
+/// Millions of rays (camera and shadow) per second of a render that took
+/// `render_s` seconds.
+pub fn mrays(stats: &RenderStats, render_s: f64) -> f64 {
+    let rays = stats.primary_rays + stats.shadow_rays;
+    rays as f64 / render_s.max(1e-9) / 1e6
+}
+
+/// The summary of one render that `render --json` prints (and the Python
+/// package returns): `load_s`, `build_s`, `render_s`, `primary_rays`,
+/// `shadow_rays`, `mrays`, `threads`, `nan_values`, `saturated_values`.
+pub fn render_json(
+    prepared: &Prepared,
+    stats: &RenderStats,
+    render_s: f64,
+    threads: usize,
+) -> serde_json::Value {
+    serde_json::json!({
+        "load_s": prepared.load_s,
+        "build_s": prepared.build_s,
+        "render_s": render_s,
+        "primary_rays": stats.primary_rays,
+        "shadow_rays": stats.shadow_rays,
+        "mrays": mrays(stats, render_s),
+        "threads": threads,
+        "nan_values": stats.repairs.nan_values,
+        "saturated_values": stats.repairs.saturated_values,
+    })
+}

@@ -109,22 +109,11 @@ struct Summary<'a> {
 
 impl Summary<'_> {
     fn mrays(&self) -> f64 {
-        let rays = self.stats.primary_rays + self.stats.shadow_rays;
-        rays as f64 / self.render_s.max(1e-9) / 1e6
+        phongref::pipeline::mrays(self.stats, self.render_s)
     }
 
     fn json(&self) -> serde_json::Value {
-        serde_json::json!({
-            "load_s": self.prepared.load_s,
-            "build_s": self.prepared.build_s,
-            "render_s": self.render_s,
-            "primary_rays": self.stats.primary_rays,
-            "shadow_rays": self.stats.shadow_rays,
-            "mrays": self.mrays(),
-            "threads": self.threads,
-            "nan_values": self.stats.repairs.nan_values,
-            "saturated_values": self.stats.repairs.saturated_values,
-        })
+        phongref::pipeline::render_json(self.prepared, self.stats, self.render_s, self.threads)
     }
 
     fn text(&self) -> String {
