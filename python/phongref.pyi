@@ -7,20 +7,33 @@ See docs/python.md.
 """
 
 import os
-from typing import Any, Dict, Literal, Mapping, Optional, Sequence, Tuple, Union, overload
+from typing import Any, Dict, Literal, Mapping, Optional, Sequence, Tuple, Union, final, overload
 
 import numpy as np
 import numpy.typing as npt
 
 __version__: str
+__all__ = [
+    "__version__",
+    "Scene",
+    "load_scene",
+    "render",
+    "raster",
+    "compare",
+    "read_image",
+    "write_exr",
+    "write_png",
+    "InputError",
+    "SceneError",
+]
 
-Image = npt.NDArray[np.float32]
+_Image = npt.NDArray[np.float32]
 """An (H, W, 4) float32 array: R, G, B, coverage."""
 
-ImageLike = Union[str, "os.PathLike[str]", npt.ArrayLike]
+_ImageLike = Union[str, "os.PathLike[str]", npt.ArrayLike]
 """A path to an EXR or PNG file, or an (H, W, 3) or (H, W, 4) array."""
 
-Limits = Union[Mapping[str, float], str, Sequence[str]]
+_Limits = Union[Mapping[str, float], str, Sequence[str]]
 """{"rmse": 0.01}, "rmse=0.01" or ["rmse=0.01", "mae=0.001"]."""
 
 class InputError(ValueError):
@@ -35,6 +48,7 @@ class InputError(ValueError):
 class SceneError(InputError):
     """A scene (or a mesh it names) that phongref cannot use."""
 
+@final
 class Scene:
     """A validated scene: every default applied, every mesh loaded."""
 
@@ -71,7 +85,7 @@ def render(
     threads: Optional[int] = None,
     tessellate: bool = False,
     return_stats: Literal[False] = False,
-) -> Image: ...
+) -> _Image: ...
 @overload
 def render(
     scene: Scene,
@@ -83,7 +97,7 @@ def render(
     threads: Optional[int] = None,
     tessellate: bool = False,
     return_stats: Literal[True],
-) -> Tuple[Image, Dict[str, Any]]:
+) -> Tuple[_Image, Dict[str, Any]]:
     """Ray-casts the scene: the reference image, bit for bit the EXR
     `phongref render` writes. None keeps the scene's setting. With
     `return_stats`, also the dict `render --json` prints (render_s,
@@ -96,13 +110,13 @@ def raster(
     backend: Literal["cpu"] = "cpu",
     *,
     threads: Optional[int] = None,
-) -> Image:
+) -> _Image:
     """The CPU rasterizer in a shading mode: bit for bit the EXR
     `phongref raster` writes."""
 
 def compare(
-    reference: ImageLike,
-    image: ImageLike,
+    reference: _ImageLike,
+    image: _ImageLike,
     *,
     mask: Union[None, Literal["coverage", "interior"], str, "os.PathLike[str]", npt.ArrayLike] = None,
     srgb: bool = False,
@@ -113,8 +127,8 @@ def compare(
     warn: Optional[float] = None,
     warnpercent: Optional[float] = None,
     hardwarn: Optional[float] = None,
-    fail_above: Optional[Limits] = None,
-    fail_below: Optional[Limits] = None,
+    fail_above: Optional[_Limits] = None,
+    fail_below: Optional[_Limits] = None,
     flip_ppd: float = 67.0,
     heatmap: Optional[Union[str, "os.PathLike[str]"]] = None,
     heatmap_max: Optional[float] = None,
@@ -123,7 +137,7 @@ def compare(
     float('inf')): rmse, mae, max_abs, max_at, psnr, mean_rel, flip_mean,
     pixels, over_fail, over_warn, verdict."""
 
-def read_image(path: Union[str, "os.PathLike[str]"], *, srgb: bool = False) -> Image:
+def read_image(path: Union[str, "os.PathLike[str]"], *, srgb: bool = False) -> _Image:
     """An EXR or PNG as (H, W, 4) float32 (coverage 1 where the file has
     none)."""
 

@@ -81,7 +81,7 @@ pub fn compare<'py>(
         },
         flip_ppd,
     };
-    let metrics = interrupt::run(py, |_| {
+    let metrics = interrupt::run(py, move |_| {
         let metrics = oracle::compare(&reference, &image, &options)?;
         if let Some(h) = &heatmap {
             oracle::write_heatmap(h, &reference, &image, &options.mask, heatmap_max)?;

@@ -9,9 +9,17 @@
 //! keeps the GIL free for other Python threads: each check re-takes it.
 
 use std::sync::mpsc::{self, RecvTimeoutError};
+use std::sync::Arc;
 use std::time::Duration;
 
+use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
+
+/// Whether the work checks its token: then an interrupted caller waits for
+/// it to stop, so no interrupted render keeps a core busy. STAND-IN: until
+/// the library's token is merged nothing checks it, and an interrupted
+/// render runs on to its end in the background, its result dropped.
+const STOPS_ON_CANCEL: bool = false;
 
 /// STAND-IN until the library's cancellation token is merged: set, but
 /// nothing checks it yet.
@@ -34,46 +42,50 @@ pub const SIGNAL_CHECK: Duration = Duration::from_millis(50);
 
 /// Runs `job` with a fresh cancellation token on another thread, without
 /// the GIL; returns its result, or the exception a signal handler raised
-/// meanwhile (after cancelling the job and waiting for it to stop). A
-/// panic in the job resumes here (PyO3 raises it as `PanicException`).
+/// meanwhile, after cancelling the job (see [`STOPS_ON_CANCEL`]). A panic
+/// in the job resumes here (PyO3 raises it as `PanicException`).
 ///
 /// Signals are only delivered to Python's main thread: called from another
 /// thread, the job runs to its end.
-pub fn run<T: Send>(py: Python<'_>, job: impl FnOnce(&Cancel) -> T + Send) -> PyResult<T> {
-    let cancel = &Cancel::new();
-    std::thread::scope(|scope| {
-        let (tx, mut rx) = mpsc::channel();
-        let worker = scope.spawn(move || {
-            // Only fails if the waiting side is gone, which it never is
-            // before the join below.
-            let _ = tx.send(job(cancel));
+pub fn run<T: Send + 'static>(
+    py: Python<'_>,
+    job: impl FnOnce(&Cancel) -> T + Send + 'static,
+) -> PyResult<T> {
+    let cancel = Arc::new(Cancel::new());
+    let (tx, mut rx) = mpsc::channel();
+    let token = Arc::clone(&cancel);
+    let worker = std::thread::Builder::new()
+        .name("phongref".into())
+        .spawn(move || {
+            // Fails only when the caller was interrupted and left.
+            let _ = tx.send(job(&token));
+        })
+        .map_err(|e| PyRuntimeError::new_err(format!("cannot start a thread: {e}")))?;
+    loop {
+        let (back, got) = py.detach(move || {
+            let got = rx.recv_timeout(SIGNAL_CHECK);
+            (rx, got)
         });
-        let outcome = loop {
-            let (back, got) = py.detach(move || {
-                let got = rx.recv_timeout(SIGNAL_CHECK);
-                (rx, got)
-            });
-            rx = back;
-            match got {
-                Ok(done) => break Some(Ok(done)),
-                // The job panicked: the join below resumes the panic.
-                Err(RecvTimeoutError::Disconnected) => break None,
-                Err(RecvTimeoutError::Timeout) => {
-                    if let Err(raised) = py.check_signals() {
-                        cancel.cancel();
-                        break Some(Err(raised));
+        rx = back;
+        match got {
+            Ok(done) => return Ok(done),
+            Err(RecvTimeoutError::Disconnected) => {
+                // The job panicked without a result.
+                return match py.detach(move || worker.join()) {
+                    Err(panic) => std::panic::resume_unwind(panic),
+                    Ok(()) => Err(PyRuntimeError::new_err("the job ended without a result")),
+                };
+            }
+            Err(RecvTimeoutError::Timeout) => {
+                if let Err(raised) = py.check_signals() {
+                    cancel.cancel();
+                    if STOPS_ON_CANCEL {
+                        // Stops within moments; its result is thrown away.
+                        let _ = py.detach(move || worker.join());
                     }
+                    return Err(raised);
                 }
             }
-        };
-        if let Err(panic) = py.detach(move || worker.join()) {
-            std::panic::resume_unwind(panic);
         }
-        match outcome {
-            Some(outcome) => outcome,
-            None => Err(pyo3::exceptions::PyRuntimeError::new_err(
-                "the worker thread ended without a result",
-            )),
-        }
-    })
+    }
 }

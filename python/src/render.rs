@@ -79,7 +79,7 @@ pub fn render<'py>(
         threads: thread_count(threads)?,
         load_s: scene.load_s,
     };
-    let done = interrupt::run(py, |cancel| ray_cast(request, cancel))?
+    let done = interrupt::run(py, move |cancel| ray_cast(request, cancel))?
         .map_err(|e| to_py(py, e, Origin::Other))?;
     let image = to_array(py, done.film).into_any();
     if return_stats {
@@ -136,11 +136,11 @@ pub fn raster<'py>(
         )));
     }
     let threads = thread_count(threads)?;
-    let scene = &scene.scene;
-    let (film, _) = interrupt::run(py, |_cancel| {
+    let scene = scene.scene.clone();
+    let (film, _) = interrupt::run(py, move |_cancel| {
         phongref::threads::with_threads(threads, || {
-            let geometry = phongref::geometry::Geometry::build(scene, true);
-            Rasterizer::new(scene, &geometry).draw(mode).0
+            let geometry = phongref::geometry::Geometry::build(&scene, true);
+            Rasterizer::new(&scene, &geometry).draw(mode).0
         })
     })?
     .map_err(|e| to_py(py, e, Origin::Other))?;
