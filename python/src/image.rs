@@ -37,9 +37,11 @@ pub fn from_array(pixels: ArrayViewD<'_, f32>, what: &str) -> PyResult<Film> {
     };
     let pixels = match pixels.into_dimensionality::<Ix3>() {
         Ok(p) if matches!(p.dim(), (1.., 1.., 3 | 4)) => p,
-        _ => return Err(value_error(format!(
+        _ => {
+            return Err(value_error(format!(
             "{what}: expected an array of shape (H, W, 3) or (H, W, 4) with H, W >= 1, not {shape}"
-        ))),
+        )))
+        }
     };
     let (h, w, c) = pixels.dim();
     let side = |n: usize| {
