@@ -22,6 +22,7 @@
 
 mod glyphs;
 mod html;
+pub mod lod;
 pub use html::summary_text;
 mod plot;
 mod stages;
