@@ -6,8 +6,9 @@ mod common;
 
 use std::collections::{HashMap, HashSet};
 
-use common::{directional, material, mesh, SceneText};
+use common::{directional, material, mesh, point, SceneText};
 use phongref::report::lod::{self, default_ratios};
+use phongref::report::{self, Config, Report};
 use phongref::scene::{area_weighted_normals, Shape, TriMesh};
 
 /// The mesh of an OBJ file (relative to `reference/`, or absolute), as
@@ -198,4 +199,153 @@ fn computed_normals_are_recomputed_and_material_seams_kept() {
         let open = edge_uses(m).values().filter(|&&n| n != 2).count();
         assert_eq!(open, 0, "ratio {}: no crack at the seam", level.ratio);
     }
+}
+
+/// The shiny torus under a point and a directional light, 96 x 72.
+fn torus_scene() -> phongref::scene::Scene {
+    let text = SceneText::new()
+        .camera([0.0, 2.2, 2.6], [0.0; 3], 40.0, 96, 72)
+        .light(point([2.0, 3.0, 2.0]))
+        .light(directional([-0.3, -1.0, -0.5]).color([0.4; 3]))
+        .material(
+            material("shiny")
+                .kd([0.7, 0.3, 0.2])
+                .ks([0.5; 3])
+                .shininess(60.0),
+        )
+        .object(mesh("meshes/torus.obj").material("shiny"))
+        .build();
+    common::scene(&text)
+}
+
+/// A report with a token convergence sweep (the mesh levels do not
+/// depend on it).
+fn torus_report(ratios: Option<Vec<f64>>) -> Report {
+    let config = Config {
+        lod_ratios: ratios,
+        spp_series: vec![1, 2],
+        spp_reference: 4,
+        light_series: vec![1, 2],
+        light_reference: 4,
+        convergence_pixels: 200,
+        max_runs: 1,
+        ..Config::new(false)
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    report::run(&torus_scene(), "torus", &config, tmp.path(), &|_| {}).expect("report runs")
+}
+
+fn rmse(r: &Report, renderer: &str, level: usize, vs_mesh: bool) -> f64 {
+    let row = r.row(renderer, level).expect("row exists");
+    if vs_mesh {
+        row.vs_mesh.expect("vs mesh").rmse
+    } else {
+        row.vs_analytic.rmse
+    }
+}
+
+/// The sweep over the torus's levels: real counts rising to the full mesh,
+/// the full level what a report of the full mesh alone gives, Phong's
+/// error against the full mesh falling as levels get finer, and Phong
+/// against the ray cast of each level's own mesh at f32 rounding.
+#[test]
+fn report_sweeps_mesh_levels() {
+    let r = torus_report(None);
+    let lod = r.lod.as_ref().expect("a scene with a mesh has mesh levels");
+    assert_eq!(lod.ratios, vec![0.25, 0.5, 1.0]);
+    let counts: Vec<u64> = r.levels.iter().map(|l| l.mesh_triangles).collect();
+    assert_eq!(counts.len(), 3);
+    assert_eq!(*counts.last().unwrap(), 2304);
+    assert!(
+        counts.windows(2).all(|w| w[0] < w[1]),
+        "counts rise: {counts:?}"
+    );
+    assert_eq!(
+        lod.meshes,
+        vec![(0, counts.iter().map(|&c| c as usize).collect())]
+    );
+    let full = r.levels.len() - 1;
+    // The full mesh's ray cast is the reference itself.
+    assert_eq!(rmse(&r, "raycast_mesh", full, false), 0.0);
+    let phong: Vec<f64> = (0..r.levels.len())
+        .map(|l| rmse(&r, "phong", l, false))
+        .collect();
+    assert!(
+        phong.windows(2).all(|w| w[1] <= w[0]),
+        "phong error falls: {phong:?}"
+    );
+    assert!(
+        phong[0] > 1e-3,
+        "a quarter of the torus is visibly coarser: {phong:?}"
+    );
+    for level in 0..r.levels.len() {
+        let own = rmse(&r, "phong", level, true);
+        assert!(own < 5e-7, "level {level}: phong vs its own mesh {own}");
+    }
+    let alone = torus_report(Some(vec![1.0]));
+    assert_eq!(alone.levels.len(), 1);
+    for renderer in ["flat", "gouraud", "phong", "raycast_mesh"] {
+        let (a, b) = (
+            alone.row(renderer, 0).unwrap(),
+            r.row(renderer, full).unwrap(),
+        );
+        assert_eq!(a.vs_analytic.rmse, b.vs_analytic.rmse, "{renderer}");
+        assert_eq!(a.vs_analytic.max_abs, b.vs_analytic.max_abs, "{renderer}");
+        assert_eq!(a.triangles, b.triangles);
+    }
+}
+
+#[test]
+fn bad_ratios_are_refused() {
+    let config = Config {
+        lod_ratios: Some(vec![0.5, 1.5]),
+        ..Config::new(true)
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let err = report::run(&torus_scene(), "torus", &config, tmp.path(), &|_| {}).unwrap_err();
+    assert!(err.to_string().contains("(0, 1]"), "{err}");
+}
+
+#[test]
+fn cli_takes_lod_ratios_and_refuses_bad_ones() {
+    let torus = common::reference_dir().join("meshes/torus.obj");
+    let text = SceneText::new()
+        .camera([0.0, 2.2, 2.6], [0.0; 3], 40.0, 32, 24)
+        .light(point([2.0, 3.0, 2.0]))
+        .object(mesh(torus.to_str().unwrap()))
+        .build();
+    let dir = common::temp_folder(&[("torus.toml", &text)]);
+    let scene = dir.path().join("torus.toml");
+    let out = dir.path().join("report");
+    let run = |ratios: &str| {
+        common::phongref(&[
+            "report",
+            scene.to_str().unwrap(),
+            "--quick",
+            "--lod-ratios",
+            ratios,
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    let bad = run("0,0.5");
+    assert_eq!(bad.status.code(), Some(2), "{}", common::stderr(&bad));
+    assert!(common::stderr(&bad).contains("(0, 1]"));
+    assert!(!out.join("report.json").exists(), "nothing written");
+    let good = run("0.5,1");
+    common::assert_success(&good);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let levels = json["levels"].as_array().unwrap();
+    let counts: Vec<u64> = levels
+        .iter()
+        .map(|l| l["mesh_triangles"].as_u64().unwrap())
+        .collect();
+    assert_eq!(counts.len(), 2);
+    assert_eq!(counts[1], 2304);
+    assert!((1100..=1250).contains(&counts[0]), "{counts:?}");
+    assert!(json["lod"]["simplifier"]
+        .as_str()
+        .unwrap()
+        .contains("meshoptimizer"));
 }

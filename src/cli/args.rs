@@ -59,6 +59,13 @@ pub struct ReportArgs {
     /// Print the scene plan of the reference render before the sweeps.
     #[arg(long)]
     pub explain: bool,
+    /// Levels of detail of OBJ meshes: fractions of each mesh's triangles,
+    /// e.g. 1,0.5,0.25 (default: halvings down to --lod-floor).
+    #[arg(long, value_name = "R,R,...", value_delimiter = ',')]
+    pub lod_ratios: Option<Vec<f64>>,
+    /// The fewest triangles a mesh level keeps.
+    #[arg(long, value_name = "N", default_value_t = phongref::report::lod::DEFAULT_FLOOR)]
+    pub lod_floor: usize,
 }
 
 /// `phongref compare`.

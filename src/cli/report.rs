@@ -34,7 +34,11 @@ pub fn run(args: ReportArgs) -> Result<()> {
     if args.explain {
         output::explain(&report::reference_plan(&scene).explain(), false);
     }
-    let config = report::Config::new(args.quick);
+    let config = report::Config {
+        lod_ratios: args.lod_ratios.clone(),
+        lod_floor: args.lod_floor,
+        ..report::Config::new(args.quick)
+    };
     let threads = args::threads(args.threads)?;
     let (result, _) = phongref::threads::with_threads(threads, || {
         let progress = Progress::new(report::planned_work(&scene, &config));

@@ -71,6 +71,9 @@ impl Table {
 
 fn tessellation(report: &Report, row: &ModeRow) -> String {
     let level = &report.levels[row.level];
+    if level.triangles == level.mesh_triangles {
+        return level.label(); // OBJ meshes only: no plane grid to state
+    }
     format!(
         "{}; planes {}x{}",
         level.label(),
@@ -210,6 +213,35 @@ triangles drawn, so interpolation error alone. *ray cast of the mesh* vs analyti
 tessellation error alone. At each level every sphere is a uv sphere of stacks x 2 stacks and \
 every plane a grid of n x n quads.";
 
+/// [`MODES_TEXT`], and for a scene with OBJ meshes how their levels were
+/// made.
+fn modes_text(report: &Report) -> String {
+    let mut s = MODES_TEXT.to_string();
+    if let Some(lod) = &report.lod {
+        let counts: Vec<String> = lod
+            .meshes
+            .iter()
+            .map(|(i, n)| {
+                let n: Vec<String> = n.iter().map(|c| c.to_string()).collect();
+                format!("object {i}: {} triangles", n.join(" / "))
+            })
+            .collect();
+        let _ = write!(
+            s,
+            " Each OBJ mesh is simplified to a fraction of its triangles at each level \
+             (the reference is always the full mesh, so *ray cast of the mesh* vs analytic is \
+             the simplification error alone): {}; {}; at least {} triangles per mesh; {} s in all. \
+             A level marked *stalled* kept more than 10 % over its target: the simplifier could \
+             not collapse further without breaking the mesh.",
+            counts.join("; "),
+            lod.simplifier,
+            lod.floor,
+            g(lod.simplify_s)
+        );
+    }
+    s
+}
+
 fn reference_text(report: &Report) -> String {
     let mut s = String::from(
         "The reference is the analytic ray cast in f64 at 1 sample per pixel (the pixel \
@@ -237,7 +269,7 @@ pub(super) fn markdown(report: &Report) -> String {
     let mut s = format!("# phongref report: {}\n\n", report.scene.name);
     s += &summary(report);
     s += "\n## Shading modes against the references\n\n";
-    s += MODES_TEXT;
+    s += &modes_text(report);
     s += "\n\n";
     s += &modes_table(report).markdown();
     s += "\n![error against run time](error_vs_time.png)\n";
@@ -426,7 +458,7 @@ pub(super) fn page(report: &Report) -> String {
     s += "<p>Each point is one tessellation level, labelled with its triangle count; lower is \
           more accurate, left is faster. The vertical line is the analytic ray cast's time.</p>\n";
     s += "<h2>Shading modes against the references</h2>\n";
-    let _ = writeln!(s, "<p>{}</p>", prose(MODES_TEXT));
+    let _ = writeln!(s, "<p>{}</p>", prose(&modes_text(report)));
     s += &modes_table(report).html();
     s += "<h2>The reference</h2>\n";
     let _ = writeln!(s, "<p>{}</p>", prose(&reference_text(report)));

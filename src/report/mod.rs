@@ -86,6 +86,11 @@ pub struct Config {
     /// Samples per area light of the analytic reference, for scenes that
     /// have area lights (the rasterizer uses the scene's own count).
     pub area_reference_samples: u32,
+    /// Fractions of each OBJ mesh's triangles the mesh levels keep
+    /// (`None`: halvings down to [`Config::lod_floor`]).
+    pub lod_ratios: Option<Vec<f64>>,
+    /// The fewest triangles a mesh level keeps (unless the mesh has fewer).
+    pub lod_floor: usize,
 }
 
 impl Config {
@@ -103,6 +108,8 @@ impl Config {
                 light_reference: 1024,
                 convergence_pixels: 2048,
                 area_reference_samples: 256,
+                lod_ratios: None,
+                lod_floor: lod::DEFAULT_FLOOR,
             }
         } else {
             Config {
@@ -116,6 +123,8 @@ impl Config {
                 light_reference: 4096,
                 convergence_pixels: 8192,
                 area_reference_samples: 1024,
+                lod_ratios: None,
+                lod_floor: lod::DEFAULT_FLOOR,
             }
         }
     }
@@ -176,7 +185,8 @@ pub fn errors(reference: &Film, image: &Film) -> Result<Errors> {
     Ok(Errors::from(&m))
 }
 
-/// One tessellation level.
+/// One level: a tessellation of the analytic shapes and, in a scene with
+/// OBJ meshes, a level of detail of each mesh.
 #[derive(Clone, Debug, Serialize)]
 pub struct Level {
     /// uv stacks of every sphere (slices are twice that).
@@ -185,15 +195,64 @@ pub struct Level {
     pub plane_grid: u32,
     /// Triangles of the scene's spheres.
     pub sphere_triangles: u64,
+    /// Fraction of each OBJ mesh's triangles kept (`None`: no mesh).
+    pub lod_ratio: Option<f64>,
+    /// Triangles of the scene's OBJ meshes at this level.
+    pub mesh_triangles: u64,
+    /// True when the simplifier stopped short of a mesh's target
+    /// ([`lod::Level::stalled`]).
+    pub lod_stalled: bool,
     /// All triangles drawn.
     pub triangles: u64,
 }
 
 impl Level {
-    /// `uv 16x32`.
+    /// `uv 16x32`, `meshes 25% (918 triangles)`, or both.
     pub fn label(&self) -> String {
-        format!("uv {}x{}", self.stacks, 2 * self.stacks)
+        let uv = format!("uv {}x{}", self.stacks, 2 * self.stacks);
+        match self.lod_ratio {
+            None => uv,
+            Some(r) => {
+                let stalled = if self.lod_stalled { ", stalled" } else { "" };
+                let meshes = format!(
+                    "meshes {}% ({} triangles{stalled})",
+                    fmt_percent(r),
+                    self.mesh_triangles
+                );
+                if self.triangles > self.mesh_triangles {
+                    format!("{uv}; {meshes}")
+                } else {
+                    meshes
+                }
+            }
+        }
     }
+}
+
+/// A percentage with as many digits as it needs (`50`, `12.5`, `0.78`).
+fn fmt_percent(r: f64) -> String {
+    let p = 100.0 * r;
+    if (p - p.round()).abs() < 1e-9 {
+        format!("{}", p.round())
+    } else {
+        format!("{:.3}", p).trim_end_matches('0').to_string()
+    }
+}
+
+/// How the mesh levels were made, for the report's record.
+#[derive(Clone, Debug, Serialize)]
+pub struct LodInfo {
+    /// The simplifier and its settings.
+    pub simplifier: String,
+    /// The fractions of each mesh's triangles, coarsest first.
+    pub ratios: Vec<f64>,
+    /// The fewest triangles a level keeps.
+    pub floor: usize,
+    /// Per mesh object: its index in the scene and its real triangle count
+    /// per ratio.
+    pub meshes: Vec<(usize, Vec<usize>)>,
+    /// Wall time of all simplifications, seconds.
+    pub simplify_s: f64,
 }
 
 /// One renderer at one tessellation level.
@@ -205,6 +264,8 @@ pub struct ModeRow {
     pub level: usize,
     /// uv stacks of the level.
     pub stacks: u32,
+    /// Fraction of each OBJ mesh's triangles at the level (`None`: no mesh).
+    pub lod_ratio: Option<f64>,
     /// Triangles of the spheres.
     pub sphere_triangles: u64,
     /// All triangles.
@@ -313,8 +374,10 @@ pub struct Report {
     pub config: Config,
     /// How times are taken, in words.
     pub timing: String,
-    /// The tessellation levels.
+    /// The levels (tessellation, and mesh levels of detail).
     pub levels: Vec<Level>,
+    /// How the mesh levels were made (`None`: the scene has no OBJ mesh).
+    pub lod: Option<LodInfo>,
     /// Each renderer at each level: flat, gouraud, phong, then the mesh ray
     /// cast, level by level.
     pub modes: Vec<ModeRow>,
@@ -404,7 +467,8 @@ pub fn planned_work(scene: &Scene, config: &Config) -> u64 {
     let mut total = 0;
     // The analytic references: no shadows, shadows, f32.
     total += 3 * meter.planned(sweep::raycast_cost(scene, 1, area));
-    for &stacks in &config.levels {
+    for planned in sweep::level_plan(scene, config) {
+        let stacks = planned.stacks;
         let level = sweep::tessellated(scene, stacks, config.plane_grid(stacks));
         total += meter.planned(sweep::raycast_cost(&level, 1, area));
         total += 3 * meter.planned(sweep::raster_cost(&level));
@@ -464,6 +528,13 @@ pub fn run(
             "tessellation levels need at least 2 stacks".into(),
         ));
     }
+    if let Some(r) = &config.lod_ratios {
+        if r.is_empty() || r.iter().any(|&x| !(x > 0.0 && x <= 1.0)) {
+            return Err(Error::Usage(
+                "mesh level ratios must be fractions in (0, 1]".into(),
+            ));
+        }
+    }
     let mut stage = Stages {
         scene,
         config,
@@ -481,7 +552,7 @@ pub fn run(
     };
     let scene_copy = stage.copy_scene(name)?;
     let (reference, reference_rows) = stage.references()?;
-    let (levels, modes) = stage.levels(&reference)?;
+    let (levels, modes, lod) = stage.levels(&reference)?;
     drop(reference);
     let (spp, light_samples) = stage.convergence()?;
     let mut report = Report {
@@ -497,6 +568,7 @@ pub fn run(
         config: config.clone(),
         timing: timing_text(config),
         levels,
+        lod,
         modes,
         reference: reference_rows,
         spp,

@@ -6,8 +6,8 @@
 
 use super::sweep::{self, Meter};
 use super::{
-    errors, raycast, Config, Files, Level, ModeRow, ReferenceRows, Series, SeriesPoint,
-    DEFAULT_NAME, DEFAULT_SCENE, MODE_HEATMAP_MAX,
+    errors, lod, raycast, Config, Files, Level, LodInfo, ModeRow, ReferenceRows, Series,
+    SeriesPoint, DEFAULT_NAME, DEFAULT_SCENE, MODE_HEATMAP_MAX,
 };
 use crate::error::Result;
 use crate::film::{Film, Repairs};
@@ -111,25 +111,54 @@ impl Stages<'_> {
         Ok((reference, rows))
     }
 
-    /// Every tessellation level: the levels, and per level a row for each
-    /// mode and for the ray cast of the level's mesh.
-    pub fn levels(&mut self, reference: &Film) -> Result<(Vec<Level>, Vec<ModeRow>)> {
+    /// Every level of [`sweep::level_plan`]: the levels, per level a row
+    /// for each mode and for the ray cast of the level's mesh, and how the
+    /// mesh levels were made when the scene has OBJ meshes.
+    pub fn levels(
+        &mut self,
+        reference: &Film,
+    ) -> Result<(Vec<Level>, Vec<ModeRow>, Option<LodInfo>)> {
+        let ratios = sweep::mesh_ratios(self.scene, self.config);
+        let meshes = (!ratios.is_empty())
+            .then(|| sweep::MeshLevels::build(self.scene, &ratios, self.config.lod_floor));
         let mut levels = Vec::new();
         let mut modes = Vec::new();
-        for (li, &stacks) in self.config.levels.iter().enumerate() {
-            let (level, rows) = self.level(li, stacks, reference)?;
+        for (li, planned) in sweep::level_plan(self.scene, self.config)
+            .into_iter()
+            .enumerate()
+        {
+            let (level, rows) = self.level(li, planned, meshes.as_ref(), reference)?;
             levels.push(level);
             modes.extend(rows);
         }
-        Ok((levels, modes))
+        let lod = meshes.map(|m| LodInfo {
+            simplifier: lod::SIMPLIFIER.to_string(),
+            ratios: m.ratios.clone(),
+            floor: self.config.lod_floor,
+            meshes: m.triangle_counts(),
+            simplify_s: m.seconds,
+        });
+        Ok((levels, modes, lod))
     }
 
-    /// One level: the scene tessellated, its mesh ray cast (reference b),
-    /// and each mode drawn and measured against both references.
-    fn level(&mut self, li: usize, stacks: u32, reference: &Film) -> Result<(Level, Vec<ModeRow>)> {
+    /// One level: the scene tessellated (and its meshes at their level of
+    /// detail), its mesh ray cast (reference b), and each mode drawn and
+    /// measured against both references.
+    fn level(
+        &mut self,
+        li: usize,
+        planned: sweep::PlannedLevel,
+        meshes: Option<&sweep::MeshLevels>,
+        reference: &Film,
+    ) -> Result<(Level, Vec<ModeRow>)> {
         let scene = self.scene;
+        let stacks = planned.stacks;
         let grid = self.config.plane_grid(stacks);
-        let level_scene = sweep::tessellated(scene, stacks, grid);
+        let mut level_scene = sweep::tessellated(scene, stacks, grid);
+        let (mesh_triangles, lod_stalled) = match (meshes, planned.lod) {
+            (Some(m), Some(k)) => m.apply(&mut level_scene, k),
+            _ => (0, false),
+        };
         let geometry = Geometry::build(&level_scene, true);
         let spheres = scene
             .objects
@@ -140,6 +169,9 @@ impl Stages<'_> {
             stacks,
             plane_grid: grid,
             sphere_triangles: spheres * sweep::uv_triangles(stacks),
+            lod_ratio: meshes.zip(planned.lod).map(|(m, k)| m.ratios[k]),
+            mesh_triangles,
+            lod_stalled,
             triangles: geometry.triangles.len() as u64,
         };
         let mesh = Prepared::from_scene(level_scene.clone(), true, 0.0);
@@ -188,7 +220,10 @@ impl Stages<'_> {
         time: sweep::Timing,
         images: Images,
     ) -> Result<ModeRow> {
-        let tag = format!("uv{:03}_{renderer}", level.stacks);
+        let tag = match level.lod_ratio {
+            None => format!("uv{:03}_{renderer}", level.stacks),
+            Some(r) => format!("uv{:03}_lod{:06.0}_{renderer}", level.stacks, r * 1e5),
+        };
         let vs_mesh = match images.mesh {
             Some(mesh) => Some(errors(mesh, images.film)?),
             None => None,
@@ -214,6 +249,7 @@ impl Stages<'_> {
             renderer: renderer.to_string(),
             level: li,
             stacks: level.stacks,
+            lod_ratio: level.lod_ratio,
             sphere_triangles: level.sphere_triangles,
             triangles: level.triangles,
             time,

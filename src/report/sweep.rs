@@ -2,6 +2,9 @@
 //!
 //! - [`tessellated`]: the scene at one tessellation level: every analytic
 //!   sphere as a uv sphere of `stacks` x `2 stacks`, every plane as a grid;
+//! - [`level_plan`] and [`MeshLevels`]: the levels of a scene with OBJ
+//!   meshes, each mesh at a fraction of its triangles, combined level by
+//!   level with the tessellation of the analytic shapes;
 //! - [`with_area_light`]: the scene with an area light, for the light-sample
 //!   convergence series;
 //! - [`resized`]: the scene's camera at a smaller image size, for the
@@ -12,6 +15,8 @@ use std::time::Instant;
 
 use glam::DVec3;
 
+use super::lod;
+use super::Config;
 use crate::light::{Emitter, Light};
 use crate::real::V3;
 use crate::scene::shapes::plane_frame;
@@ -42,6 +47,133 @@ pub fn tessellated(scene: &Scene, stacks: u32, grid: u32) -> Scene {
         }
     }
     s
+}
+
+/// One level of the report: uv stacks for the analytic shapes and, in a
+/// scene with OBJ meshes, the fraction of each mesh's triangles kept.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlannedLevel {
+    /// uv stacks of every sphere.
+    pub stacks: u32,
+    /// Index into the mesh ratios (`None`: the scene has no OBJ mesh).
+    pub lod: Option<usize>,
+}
+
+/// The fractions of their triangles the OBJ meshes of `scene` are swept
+/// at, coarsest first (empty when the scene has no mesh): the config's,
+/// or halvings of the largest mesh down to its floor (`--quick`: the
+/// coarsest, one between, and the full mesh).
+pub fn mesh_ratios(scene: &Scene, config: &Config) -> Vec<f64> {
+    let largest = scene
+        .objects
+        .iter()
+        .filter_map(|o| match &o.shape {
+            Shape::Mesh(m) => Some(m.len()),
+            _ => None,
+        })
+        .max();
+    let Some(largest) = largest else {
+        return Vec::new();
+    };
+    let mut ratios = match &config.lod_ratios {
+        Some(r) => r.clone(),
+        None => lod::default_ratios(largest, config.lod_floor),
+    };
+    ratios.sort_by(f64::total_cmp);
+    ratios.dedup();
+    if config.quick && config.lod_ratios.is_none() && ratios.len() > 3 {
+        ratios = vec![ratios[0], ratios[ratios.len() / 2], 1.0];
+    }
+    ratios
+}
+
+/// The report's levels, coarse to fine: the tessellation levels for a
+/// scene without OBJ meshes, the mesh levels for one without analytic
+/// shapes, and for a scene with both the longer list, the other paired
+/// with it in proportion.
+pub fn level_plan(scene: &Scene, config: &Config) -> Vec<PlannedLevel> {
+    let ratios = mesh_ratios(scene, config).len();
+    let analytic = scene
+        .objects
+        .iter()
+        .any(|o| !matches!(o.shape, Shape::Mesh(_)));
+    let stacks = &config.levels;
+    let n = match (ratios, analytic) {
+        (0, _) => stacks.len(),
+        (r, false) => r,
+        (r, true) => r.max(stacks.len()),
+    };
+    let pick = |len: usize, i: usize| {
+        if n > 1 {
+            i * (len - 1) / (n - 1)
+        } else {
+            len - 1
+        }
+    };
+    (0..n)
+        .map(|i| PlannedLevel {
+            stacks: stacks[pick(stacks.len(), i)],
+            lod: (ratios > 0).then(|| pick(ratios, i)),
+        })
+        .collect()
+}
+
+/// The levels of detail of each OBJ mesh object of a scene at the plan's
+/// ratios.
+pub struct MeshLevels {
+    /// The ratios, coarsest first.
+    pub ratios: Vec<f64>,
+    /// Per mesh object (by index in the scene), its level per ratio.
+    objects: Vec<(usize, Vec<lod::Level>)>,
+    /// Wall time of every simplification, seconds.
+    pub seconds: f64,
+}
+
+impl MeshLevels {
+    /// Simplifies every mesh of `scene` at `ratios`, no mesh below `floor`
+    /// triangles (or its own count, if smaller).
+    pub fn build(scene: &Scene, ratios: &[f64], floor: usize) -> MeshLevels {
+        let start = Instant::now();
+        let objects = scene
+            .objects
+            .iter()
+            .enumerate()
+            .filter_map(|(i, o)| match &o.shape {
+                Shape::Mesh(m) if !m.is_empty() => {
+                    let least = floor.min(m.len()) as f64 / m.len() as f64;
+                    let own: Vec<f64> = ratios.iter().map(|&r| r.max(least)).collect();
+                    Some((i, lod::levels(m, &own)))
+                }
+                _ => None,
+            })
+            .collect();
+        MeshLevels {
+            ratios: ratios.to_vec(),
+            objects,
+            seconds: start.elapsed().as_secs_f64(),
+        }
+    }
+
+    /// Puts level `k` of every mesh into `scene`; gives the meshes'
+    /// triangles at that level and whether any stalled short of its target.
+    pub fn apply(&self, scene: &mut Scene, k: usize) -> (u64, bool) {
+        let (mut triangles, mut stalled) = (0, false);
+        for (i, levels) in &self.objects {
+            let level = &levels[k];
+            triangles += level.mesh.len() as u64;
+            stalled |= level.stalled;
+            scene.objects[*i].shape = Shape::Mesh(level.mesh.clone());
+        }
+        (triangles, stalled)
+    }
+
+    /// Per mesh object: its index in the scene and its triangles per level.
+    pub fn triangle_counts(&self) -> Vec<(usize, Vec<usize>)> {
+        self.objects
+            .iter()
+            .map(|(i, levels)| (*i, levels.iter().map(|l| l.mesh.len()).collect()))
+            .collect()
+    }
 }
 
 /// A plane as `n` x `n` quads, each split (--, +-, ++), (--, ++, -+) like
