@@ -7,9 +7,10 @@
 //!   own f64 positions and normals (the simplifier only chooses which to
 //!   keep; it sees f32 copies of the positions to decide);
 //! - a mesh whose normals are the contract's computed ones (no `vn` in the
-//!   OBJ: area-weighted vertex normals) gets them recomputed on each level
-//!   by the same rule; normals given in the file are kept and weigh in the
-//!   simplifier's error;
+//!   OBJ: area-weighted vertex normals) is simplified by its positions
+//!   alone and gets its normals recomputed on each level by the same rule;
+//!   normals given in the file are kept and weigh in the simplifier's
+//!   error;
 //! - material boundaries stay where they are: each material's triangles
 //!   are simplified on their own with their border locked, so no crack
 //!   opens between them;
@@ -24,8 +25,9 @@ use meshopt::{SimplifyOptions, SimplifyVertex};
 use crate::scene::{area_weighted_normals, TriMesh};
 
 /// The simplifier, for the report's record of how levels were made.
-pub const SIMPLIFIER: &str = "meshoptimizer 1.3 (meshopt crate 0.7), simplifyWithAttributes, \
-     LockBorder per material, normals weighted 1.0, no error limit";
+pub const SIMPLIFIER: &str = "meshoptimizer 1.3 (meshopt crate 0.7), simplifyWithAttributes \
+     (normals weighted 1.0) for meshes with normals, simplify (positions alone) for meshes \
+     whose normals are computed; LockBorder per material (Sparse when several); no error limit";
 
 /// Default smallest level, in triangles per mesh.
 pub const DEFAULT_FLOOR: usize = 500;
@@ -109,7 +111,12 @@ fn simplify(mesh: &TriMesh, target: usize, computed_normals: bool) -> TriMesh {
             .collect();
         // Each material gives up the same share of its triangles.
         let share = (group.len() / 3) as f64 * target as f64 / mesh.len() as f64;
-        let kept = welded.simplify(&group, share.round() as usize);
+        let kept = welded.simplify(
+            &group,
+            share.round() as usize,
+            groups.len() > 1,
+            computed_normals,
+        );
         materials.extend(std::iter::repeat_n(material, kept.len() / 3));
         indices.extend(kept.chunks_exact(3).map(|t| [t[0], t[1], t[2]]));
     }
@@ -126,6 +133,14 @@ struct Welded {
 
 impl Welded {
     fn of(mesh: &TriMesh) -> Welded {
+        if mesh.normal_indices == mesh.indices && mesh.normals.len() == mesh.positions.len() {
+            // One normal per position already (computed normals, say).
+            return Welded {
+                positions: mesh.positions.clone(),
+                normals: mesh.normals.clone(),
+                triangles: mesh.indices.clone(),
+            };
+        }
         let mut index: HashMap<(u32, u32), u32> = HashMap::new();
         let (mut positions, mut normals) = (Vec::new(), Vec::new());
         let triangles = mesh
@@ -150,12 +165,31 @@ impl Welded {
     }
 
     /// The triangles of `group` (flat indices) reduced to about `target`.
-    fn simplify(&self, group: &[u32], target: usize) -> Vec<u32> {
+    /// `sparse`: the group is a part of the mesh (one material of
+    /// several), which the simplifier then handles in time proportional
+    /// to the part.
+    fn simplify(&self, group: &[u32], target: usize, sparse: bool, computed: bool) -> Vec<u32> {
         let positions: Vec<[f32; 3]> = self
             .positions
             .iter()
             .map(|p| p.as_vec3().to_array())
             .collect();
+        let mut options = SimplifyOptions::LockBorder;
+        if sparse {
+            options |= SimplifyOptions::Sparse;
+        }
+        if computed {
+            // Normals that follow the geometry carry no information of
+            // their own: positions alone decide (and faster).
+            return meshopt::simplify_decoder(
+                group,
+                &positions,
+                3 * target,
+                f32::MAX,
+                options,
+                None,
+            );
+        }
         let normals: Vec<f32> = self
             .normals
             .iter()
@@ -171,7 +205,7 @@ impl Welded {
             &free,
             3 * target,
             f32::MAX,
-            SimplifyOptions::LockBorder,
+            options,
             None,
         )
     }
