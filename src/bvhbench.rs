@@ -1,8 +1,8 @@
 //! The BVH traversal benchmark (docs/bvh-bench.md): three fixed ray
 //! workloads (primary, shadow, incoherent) over an OBJ mesh, run by every
 //! backend — the renderer's own accelerator, obvhs' BVHs, the `bvh` crate
-//! and (with the `embree` feature) Embree 3 — with their hit counts checked
-//! against each other.
+//! and (with the `embree` feature) Embree 3 — with their hit counts judged
+//! against those of phongref's exact backend, `accel-f64`.
 //!
 //! Everything is single precision, as the workload definition says. Every
 //! backend sees the same rays in the same order, split into the same chunks
@@ -116,6 +116,12 @@ pub struct Report {
     pub shadow_occluded: u64,
     /// Incoherent rays that hit.
     pub incoherent_hits: u64,
+    /// Whether the hit counts agree with [`REFERENCE`]'s within
+    /// [`TOLERANCE`].
+    pub agrees: bool,
+    /// Why not, when they do not agree: each count that differs too much,
+    /// against the reference's.
+    pub disagreement: Option<String>,
 }
 
 /// Rays per work item: large enough to make scheduling free, small enough
@@ -183,6 +189,17 @@ pub struct Measured {
 /// Relative tolerances of the hit counts: primary, shadow, incoherent.
 pub const TOLERANCE: [f64; 3] = [1e-4, 1e-3, 1e-3];
 
+/// The backend every other is judged against: phongref's exact one, whose
+/// answers are those of an all-f64 traversal.
+pub const REFERENCE: &str = "accel-f64";
+
+/// phongref's own backends: a disagreement among them is a bug in phongref
+/// and fails the run; a peer's is a finding about the peer, reported.
+pub const OWN: &[&str] = &["cwbvh", "accel-f64"];
+
+/// The names of the three counts, for reasons.
+const COUNT_NAMES: [&str; 3] = ["primary hits", "shadow rays occluded", "incoherent hits"];
+
 /// The largest relative difference of each count from the reference's,
 /// and whether all are within [`TOLERANCE`].
 pub fn agreement(counts: [u64; 3], reference: [u64; 3]) -> ([f64; 3], bool) {
@@ -190,6 +207,42 @@ pub fn agreement(counts: [u64; 3], reference: [u64; 3]) -> ([f64; 3], bool) {
         counts[k].abs_diff(reference[k]) as f64 / reference[k].max(1) as f64
     });
     (rel, (0..3).all(|k| rel[k] <= TOLERANCE[k]))
+}
+
+/// How one backend's counts compare with [`REFERENCE`]'s.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Verdict {
+    /// The largest relative difference of the three counts.
+    pub rel: f64,
+    /// Whether every count is within [`TOLERANCE`].
+    pub agrees: bool,
+    /// When not: each count beyond its tolerance, with the reference's.
+    pub disagreement: Option<String>,
+}
+
+/// Judges `counts` against the reference's `reference`.
+pub fn judge(counts: [u64; 3], reference: [u64; 3]) -> Verdict {
+    let (rel, agrees) = agreement(counts, reference);
+    let reasons: Vec<String> = (0..3)
+        .filter(|&k| rel[k] > TOLERANCE[k])
+        .map(|k| {
+            format!(
+                "{} {} against {REFERENCE}'s {} ({:.1e} relative, tolerance {:.0e})",
+                COUNT_NAMES[k], counts[k], reference[k], rel[k], TOLERANCE[k]
+            )
+        })
+        .collect();
+    Verdict {
+        rel: rel.into_iter().fold(0.0, f64::max),
+        agrees,
+        disagreement: (!agrees).then(|| reasons.join("; ")),
+    }
+}
+
+/// The reference's hit counts on `w`, traced once, untimed, on the current
+/// pool (for runs that do not measure [`REFERENCE`] itself).
+fn reference_counts(mesh: &Mesh, w: &Workloads) -> Result<[u64; 3]> {
+    Ok(sample(build(REFERENCE, mesh, 1)?.as_ref(), w).1)
 }
 
 /// Runs on a new pool of `threads` workers.
@@ -224,6 +277,8 @@ pub struct Row {
     pub single: Option<Measured>,
     /// Figures on `threads` threads.
     pub multi: Measured,
+    /// Its counts against [`REFERENCE`]'s.
+    pub verdict: Verdict,
 }
 
 impl Row {
@@ -241,6 +296,8 @@ impl Row {
             primary_hits: m.counts[0],
             shadow_occluded: m.counts[1],
             incoherent_hits: m.counts[2],
+            agrees: self.verdict.agrees,
+            disagreement: self.verdict.disagreement.clone(),
         }
     }
 }
@@ -301,39 +358,38 @@ pub fn run(
             sn.push(all.install(|| sample(b.as_ref(), &w)));
         }
     }
+    let multi: Vec<Measured> = samples.iter().map(|(_, sn)| summarize(&w, sn)).collect();
+    let reference = match names.iter().position(|n| n == REFERENCE) {
+        Some(k) => multi[k].counts,
+        None => all.install(|| reference_counts(mesh, &w))?,
+    };
     Ok(names
         .iter()
-        .zip(built.iter().zip(&samples))
-        .map(|(name, ((_, build_s), (s1, sn)))| Row {
+        .zip(built.iter().zip(&samples).zip(multi))
+        .map(|(name, (((_, build_s), (s1, _)), multi))| Row {
             backend: name.clone(),
             triangles: mesh.len(),
             build_s: *build_s,
             threads,
             single: single.then(|| summarize(&w, s1)),
-            multi: summarize(&w, sn),
+            verdict: judge(multi.counts, reference),
+            multi,
         })
         .collect())
 }
 
-/// Whether each row's hit counts agree with the first row's, and the
-/// largest relative difference.
-pub fn check(rows: &[Row]) -> Vec<(f64, bool)> {
-    let Some(first) = rows.first() else {
-        return vec![];
-    };
+/// Whether phongref's own backends ([`OWN`]) among `rows` agree with the
+/// reference: the run's pass or fail. Peers' verdicts do not count.
+pub fn own_backends_agree(rows: &[Row]) -> bool {
     rows.iter()
-        .map(|r| {
-            let (rel, ok) = agreement(r.multi.counts, first.multi.counts);
-            (rel.into_iter().fold(0.0, f64::max), ok)
-        })
-        .collect()
+        .filter(|r| OWN.contains(&r.backend.as_str()))
+        .all(|r| r.verdict.agrees)
 }
 
 /// The human-readable table, with throughput ratios to Embree when it ran.
 pub fn table(rows: &[Row]) -> String {
     use std::fmt::Write;
     let mut s = String::new();
-    let agree = check(rows);
     let _ = writeln!(
         s,
         "{:<12} {:>9} {:>8} {:>3} | {:>8} {:>8} {:>8} | {:>8} {:>8} {:>8} | {:>8} {:>8} {:>8} | agree",
@@ -347,7 +403,7 @@ pub fn table(rows: &[Row]) -> String {
         ),
         None => format!("{:>8} {:>8} {:>8}", "-", "-", "-"),
     };
-    for (r, (rel, ok)) in rows.iter().zip(&agree) {
+    for r in rows {
         let c = r.multi.counts;
         let _ = writeln!(
             s,
@@ -361,9 +417,14 @@ pub fn table(rows: &[Row]) -> String {
             c[0],
             c[1],
             c[2],
-            if *ok { "yes" } else { "NO" },
-            rel
+            if r.verdict.agrees { "yes" } else { "NO" },
+            r.verdict.rel
         );
+    }
+    for r in rows {
+        if let Some(why) = &r.verdict.disagreement {
+            let _ = writeln!(s, "{} disagrees with {REFERENCE}: {why}", r.backend);
+        }
     }
     if let Some(e) = rows.iter().find(|r| r.backend == "embree") {
         let _ = writeln!(

@@ -1,11 +1,17 @@
 //! The BVH benchmark from outside: its workloads follow the definition,
-//! its backends agree, and the command line reports as documented. (The
-//! fast path's own guarantees are unit tests of `accel`.)
+//! its backends agree with the exact one, a peer's disagreement is
+//! reported and only phongref's own fails the run, and the command line
+//! reports as documented. (The fast path's own guarantees are unit tests of
+//! `accel`.)
+
+mod common;
 
 use approx::assert_abs_diff_eq;
 use glam::{DVec3, Vec3};
 use phongref::accel::Ray32;
-use phongref::bvhbench::{self, Backend, Frame, Lcg, Mesh};
+use phongref::bvhbench::{self, Backend, Frame, Lcg, Measured, Mesh, Row};
+
+use common::{json_object, phongref, stderr, stdout};
 
 /// The mesh of most tests: a closed icosphere (1280 triangles).
 fn sphere() -> Mesh {
@@ -113,57 +119,163 @@ fn backends_agree_on_procedural_meshes() {
     for mesh in [sphere(), bvhbench::noisy_grid(40)] {
         let w = bvhbench::Workloads::new(&mesh);
         let n = 1 << 20;
-        let mut reference = None;
+        let exact = bvhbench::build(bvhbench::REFERENCE, &mesh, 1).unwrap();
+        let r = counts(exact.as_ref(), &w, n);
         for name in bvhbench::BACKENDS {
             let b = bvhbench::build(name, &mesh, 1).unwrap();
             let c = counts(b.as_ref(), &w, n);
             assert!(c[0] > 0 && c[2] > 0, "{name}: {c:?}");
-            let r = *reference.get_or_insert(c);
-            let (rel, ok) = bvhbench::agreement(c, r);
-            assert!(ok, "{name}: {c:?} vs {r:?} ({rel:?})");
+            let v = bvhbench::judge(c, r);
+            assert!(v.agrees, "{name}: {c:?} vs {r:?} ({v:?})");
+            assert_eq!(v.disagreement, None);
         }
     }
+}
+
+#[test]
+fn judging_names_each_count_beyond_its_tolerance() {
+    // Primary within 1e-4 (1 in 10^5), shadow exactly at 1e-3 (agrees),
+    // incoherent 2e-3 off.
+    let v = bvhbench::judge([100_001, 1_001, 998], [100_000, 1_000, 1_000]);
+    assert!(!v.agrees);
+    assert_eq!(v.rel, 2e-3);
+    let why = v.disagreement.unwrap();
+    assert_eq!(
+        why,
+        "incoherent hits 998 against accel-f64's 1000 (2.0e-3 relative, tolerance 1e-3)"
+    );
+    let same = bvhbench::judge([5, 6, 7], [5, 6, 7]);
+    assert_eq!(
+        (same.agrees, same.rel, same.disagreement),
+        (true, 0.0, None)
+    );
+    // A reference count of zero: any hit is a disagreement.
+    assert!(!bvhbench::judge([0, 1, 0], [0, 0, 0]).agrees);
+}
+
+/// A benchmark row of `backend` with hit counts `c`, judged against `r`.
+fn row(backend: &str, c: [u64; 3], r: [u64; 3]) -> Row {
+    let multi = Measured {
+        primary_mrays: 1.0,
+        shadow_mrays: 1.0,
+        incoherent_mrays: 1.0,
+        counts: c,
+    };
+    Row {
+        backend: backend.into(),
+        triangles: 1,
+        build_s: 0.0,
+        threads: 1,
+        single: None,
+        multi,
+        verdict: bvhbench::judge(c, r),
+    }
+}
+
+#[test]
+fn only_phongrefs_own_backends_fail_the_run() {
+    let r = [1000, 1000, 1000];
+    let off = [1000, 900, 1000];
+    let agreeing = [row("accel-f64", r, r), row("cwbvh", r, r)];
+    assert!(bvhbench::own_backends_agree(&agreeing));
+    let mut peer_off = agreeing.to_vec();
+    peer_off.push(row("obvhs-cwbvh", off, r));
+    peer_off.push(row("embree", off, r));
+    assert!(bvhbench::own_backends_agree(&peer_off));
+    let table = bvhbench::table(&peer_off);
+    assert!(
+        table.contains("obvhs-cwbvh disagrees with accel-f64: shadow rays occluded 900"),
+        "{table}"
+    );
+    for own in bvhbench::OWN {
+        let mut own_off = peer_off.clone();
+        own_off.push(row(own, off, r));
+        assert!(!bvhbench::own_backends_agree(&own_off), "{own}");
+    }
+}
+
+/// `mesh` with every coordinate times `s`.
+fn scaled(mut mesh: Mesh, s: f32) -> Mesh {
+    for p in &mut mesh.positions {
+        *p = p.map(|c| c * s);
+    }
+    mesh
+}
+
+/// `mesh` as OBJ text (Rust prints f32s round-trip exact, so the file
+/// loads as `mesh`).
+fn obj_text(mesh: &Mesh) -> String {
+    let mut text = String::new();
+    for [x, y, z] in &mesh.positions {
+        text += &format!("v {x} {y} {z}\n");
+    }
+    for t in &mesh.indices {
+        text += &format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1);
+    }
+    text
+}
+
+/// Runs `phongref bvh-bench` on one thread, one repetition, over `obj`.
+fn bench_cli(obj: &str, extra: &[&str]) -> std::process::Output {
+    let dir = common::temp_folder(&[("mesh.obj", obj)]);
+    let path = dir.path().join("mesh.obj");
+    let mut args = vec!["bvh-bench", "--reps", "1", "--threads", "1"];
+    args.extend_from_slice(extra);
+    args.push(path.to_str().unwrap());
+    phongref(&args)
+}
+
+#[test]
+fn a_peers_disagreement_is_reported_and_the_run_succeeds() {
+    // A grid of radius about 1.4e-3: obvhs' CWBVH clamps every box entry
+    // to an absolute 1e-4 (7 % of the radius), so it misses the incoherent
+    // rays' nearby hits, which start inside the mesh's box.
+    let mesh = scaled(bvhbench::noisy_grid(40), 1e-3);
+    let obj = obj_text(&mesh);
+    let backends = "cwbvh,obvhs-cwbvh";
+    let out = bench_cli(&obj, &["--json", "--backend", backends]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let rows: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(rows[0]["backend"], "cwbvh");
+    assert_eq!(rows[0]["agrees"], true);
+    assert_eq!(rows[0]["disagreement"], serde_json::Value::Null);
+    // The reference counts, traced here through the library.
+    let w = bvhbench::Workloads::new(&mesh);
+    let exact = bvhbench::build("accel-f64", &mesh, 1).unwrap();
+    let r = counts(exact.as_ref(), &w, usize::MAX);
+    let peer = &rows[1];
+    assert_eq!(peer["backend"], "obvhs-cwbvh");
+    assert_eq!(peer["agrees"], false, "{peer}");
+    let found = peer["incoherent_hits"].as_u64().unwrap();
+    assert!(found < r[2], "obvhs finds {found}, accel-f64 {}", r[2]);
+    let why = peer["disagreement"].as_str().unwrap();
+    let want = format!("incoherent hits {found} against accel-f64's {}", r[2]);
+    assert!(why.contains(&want), "{why}");
+    assert!(stderr(&out).contains("obvhs-cwbvh disagrees with accel-f64"));
+    // The table says it too, and the run still succeeds.
+    let out = bench_cli(&obj, &["--backend", backends]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let table = stdout(&out);
+    let line = format!("obvhs-cwbvh disagrees with accel-f64: {want}");
+    assert!(table.contains(&line), "{table}");
 }
 
 #[test]
 fn a_missing_mesh_is_a_clear_error_with_exit_code_2() {
     let err = Mesh::load_obj(std::path::Path::new("/nonexistent/mesh.obj")).unwrap_err();
     assert!(err.to_string().contains("/nonexistent/mesh.obj"), "{err}");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_phongref"))
-        .args(["bvh-bench", "/nonexistent/mesh.obj"])
-        .output()
-        .unwrap();
+    let out = phongref(&["bvh-bench", "/nonexistent/mesh.obj"]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("no such mesh file"));
+    assert!(stderr(&out).contains("no such mesh file"));
 }
 
 #[test]
 fn json_has_exactly_the_keys_of_the_definition() {
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("grid.obj");
-    let mesh = bvhbench::noisy_grid(8);
-    let mut text = String::new();
-    for p in &mesh.positions {
-        text += &format!("v {} {} {}\n", p[0], p[1], p[2]);
-    }
-    for t in &mesh.indices {
-        text += &format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1);
-    }
-    std::fs::write(&path, text).unwrap();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_phongref"))
-        .args(["bvh-bench", "--json", "--backend", "cwbvh", "--reps", "1"])
-        .args(["--threads", "1"])
-        .arg(&path)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let mut keys: Vec<_> = v.as_object().unwrap().keys().cloned().collect();
-    keys.sort();
+    let obj = obj_text(&bvhbench::noisy_grid(8));
+    let out = bench_cli(&obj, &["--json", "--backend", "cwbvh"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v = json_object(&out);
+    let keys = common::sorted_keys(&v);
     let mut want = vec![
         "backend",
         "triangles",
@@ -175,9 +287,14 @@ fn json_has_exactly_the_keys_of_the_definition() {
         "primary_hits",
         "shadow_occluded",
         "incoherent_hits",
+        "agrees",
+        "disagreement",
     ];
     want.sort();
     assert_eq!(keys, want);
     assert_eq!(v["triangles"], 128);
     assert_eq!(v["backend"], "cwbvh");
+    // Judged against accel-f64, which did not run: traced for the verdict.
+    assert_eq!(v["agrees"], true);
+    assert_eq!(v["disagreement"], serde_json::Value::Null);
 }

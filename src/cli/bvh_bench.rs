@@ -5,8 +5,9 @@ use phongref::{Error, Result};
 
 use super::args::{self, BenchArgs};
 
-/// Runs the benchmark and prints its table or JSON; false if the backends'
-/// hit counts disagree.
+/// Runs the benchmark and prints its table or JSON; false if phongref's own
+/// backends disagree with the reference (a peer's disagreement is reported,
+/// not a failure).
 pub fn run(args: BenchArgs) -> Result<bool> {
     let names = bvhbench::resolve(&args.backend)?;
     let threads =
@@ -18,7 +19,7 @@ pub fn run(args: BenchArgs) -> Result<bool> {
             eprintln!("phongref: bvh-bench: {what} ...");
         }
     })?;
-    let agree = bvhbench::check(&rows).iter().all(|&(_, ok)| ok);
+    let agree = bvhbench::own_backends_agree(&rows);
     if args.json {
         let reports: Vec<_> = rows.iter().map(|r| r.report()).collect();
         let value = if reports.len() == 1 {
@@ -30,9 +31,17 @@ pub fn run(args: BenchArgs) -> Result<bool> {
     } else {
         print!("{}", bvhbench::table(&rows));
     }
-    if !agree {
+    for r in rows.iter().filter(|r| !r.verdict.agrees) {
+        let what = if bvhbench::OWN.contains(&r.backend.as_str()) {
+            "a bug in phongref"
+        } else {
+            "a finding about the library, not a failure of the run"
+        };
         eprintln!(
-            "phongref: bvh-bench: hit counts disagree beyond the tolerances (1e-4, 1e-3, 1e-3)"
+            "phongref: bvh-bench: {} disagrees with {} ({what}): {}",
+            r.backend,
+            bvhbench::REFERENCE,
+            r.verdict.disagreement.as_deref().unwrap_or_default()
         );
     }
     Ok(agree)
