@@ -17,7 +17,7 @@
 //!   radii, the lengths of directions, normals, `vn` and `up`, `near` and
 //!   `far`, object `scale` and `rotate`. Geometry and the camera respect
 //!   the loader's 1e15 coordinate limit: a scene's length unit is 10^k for
-//!   k in -20..=13, its middle up to 10^6 units (at most 1e13) from the
+//!   k in -30..=13, its middle up to 10^6 units (at most 1e13) from the
 //!   origin, sphere radii down to 1e-30 units, and an object scale of 1e-30
 //!   to 1e30 is undone by the object-space size;
 //! - analytic spheres (also tessellated: uv, ico and the default 32 x 64),
@@ -70,13 +70,11 @@
 //! minimised, printed as its scene and mesh files, and its seed kept in
 //! `proptest_scenes.proptest-regressions`.
 //!
-//! Known bug, out of the default run: with `PHONGREF_PROPTEST_TINY=1` the
-//! scene unit goes down to 1e-30 and spheres far smaller than the scene are
-//! tessellated finely (by default they get 20 triangles). Both give many
-//! triangles equal (padded, f32) boxes or f32 box areas that underflow;
-//! the BVH becomes a chain about one level per triangle block deep, and the
-//! traversal's 64-entry stack overflows (an index-out-of-bounds panic in
-//! `accel/wide.rs` and `accel/wide/packet.rs`).
+//! The scene unit goes down to 1e-30 and spheres far smaller than the
+//! scene are tessellated as finely as any: both give many triangles equal
+//! (padded, f32) boxes or f32 box areas that underflow, which once made the
+//! BVH a chain deeper than the traversal stack (a panic; the build now
+//! falls back to a depth-bounded median split there, `accel/wide/median.rs`).
 
 use std::cell::RefCell;
 use std::collections::BTreeMap;
@@ -428,18 +426,8 @@ impl Frame {
     }
 }
 
-/// `PHONGREF_PROPTEST_TINY=1`: also scenes whose length unit is below
-/// 1e-20 (down to 1e-30), and finely tessellated spheres far smaller than
-/// the scene. Both make the BVH a chain of hundreds of levels, and its
-/// traversal panics (see the module documentation): kept out of the
-/// default run until that is fixed.
-fn tiny() -> bool {
-    static TINY: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    *TINY.get_or_init(|| std::env::var_os("PHONGREF_PROPTEST_TINY").is_some_and(|v| v != "0"))
-}
-
 fn frame() -> S<Frame> {
-    let smallest = if tiny() { -30 } else { -20 };
+    let smallest = -30;
     let exponent = prop_oneof![
         6 => Just(0),
         2 => -2i32..=2,
@@ -765,13 +753,6 @@ fn sphere(f: Frame, spread: f64) -> S<Object> {
         prop::bool::weighted(0.6),
     )
         .prop_map(move |(p, c, r, tessellation, smooth, m)| {
-            // The triangles of a sphere far smaller than the scene have
-            // equal (padded) boxes; more than a few of them make the BVH a
-            // deep chain (see `tiny`).
-            let tessellation = match tessellation {
-                _ if r < 0.2 && !tiny() => Some(Tessellation::Ico(0)),
-                t => t,
-            };
             let shape = Shape::Sphere {
                 center: c * p.size(f),
                 radius: r * p.size(f),

@@ -185,3 +185,101 @@ fn renderer_packets_equal_single_queries_ties_included() {
         accel.closest(&g, &along, 0.0, 10.0).map(|h| h.t)
     );
 }
+
+/// `mesh`'s triangles times `scale`, moved by `offset`.
+fn placed(mesh: &bvhbench::Mesh, scale: f64, offset: DVec3) -> Vec<Triangle> {
+    let mut g = bvhbench::geometry(mesh);
+    for t in &mut g.triangles {
+        t.p = t.p.map(|p| p * scale + offset);
+    }
+    g.triangles
+}
+
+/// The geometry the SAH collapse made a chain of, deeper than the
+/// traversal stack (an index-out-of-bounds panic before the median
+/// fallback): a grid at scale 1e-26, whose f32 box areas underflow to
+/// zero; and a finely tessellated sphere of radius 1e-12 on a grid of
+/// size 1, whose 5120 triangles all get the same padded box. With the
+/// point each set of rays is aimed at.
+fn degenerate_scenes() -> Vec<(&'static str, Geometry, DVec3, f64)> {
+    let grid = bvhbench::noisy_grid(60);
+    let tiny_sphere = DVec3::new(0.1, 0.5, -0.2);
+    let mut mixed = placed(&grid, 1.0, DVec3::ZERO);
+    mixed.extend(placed(&bvhbench::icosphere(4), 1e-12, tiny_sphere));
+    vec![
+        (
+            "grid at 1e-26",
+            geometry(placed(&grid, 1e-26, DVec3::ZERO)),
+            DVec3::ZERO,
+            1e-26,
+        ),
+        ("tiny sphere on a grid", geometry(mixed), tiny_sphere, 1e-12),
+    ]
+}
+
+fn geometry(triangles: Vec<Triangle>) -> Geometry {
+    Geometry {
+        triangles,
+        spheres: vec![],
+    }
+}
+
+#[test]
+fn degenerate_chains_stay_within_the_stack_and_answer_as_brute_force() {
+    use super::wide::STACK;
+    for (name, g, at, size) in degenerate_scenes() {
+        let accel = Accel::build(&g, 4.0 * size.max(1e-26));
+        let wide = accel.triangles();
+        assert!(wide.repaired > 0, "{name}: the fallback did not run");
+        assert!(wide.stack_peak() <= STACK, "{name}: {}", wide.stack_peak());
+        // Rays from above at points spread over the object: single, packet
+        // and any-hit queries (each traversal indexes its stack, bounds
+        // checked) against brute force.
+        let mut rng = Lcg(11);
+        let mut u = || 2.0 * rng.next_f32() as f64 - 1.0;
+        let rays: Vec<(Ray64, f64, f64)> = (0..512)
+            .map(|_| {
+                let target = at + DVec3::new(u(), u(), u()) * size;
+                let o = at + DVec3::new(u() * 0.3, 3.0, u() * 0.3) * size;
+                (Ray64::new(o, (target - o).normalize()), 0.0, f64::INFINITY)
+            })
+            .collect();
+        let mut hits = 0;
+        for group in rays.chunks(PACKET) {
+            let mut packet = vec![None; group.len()];
+            accel.closest_packet(&g, group, &mut packet);
+            let queries: Vec<_> = group
+                .iter()
+                .map(|&(r, _, _)| (r, 0.0, 1e300, None))
+                .collect();
+            let occluded = accel.occluded_packet(&g, &queries);
+            for (l, (ray, t0, t1)) in group.iter().enumerate() {
+                let brute = g
+                    .triangles
+                    .iter()
+                    .filter_map(|t| ray.triangle(&t.p, *t0, *t1))
+                    .map(|(t, _)| t)
+                    .fold(f64::INFINITY, f64::min);
+                let single = accel
+                    .closest(&g, ray, *t0, *t1)
+                    .map_or(f64::INFINITY, |h| h.t);
+                assert_eq!(single, brute, "{name}: ray {l}");
+                assert_eq!(packet[l].map_or(f64::INFINITY, |h| h.t), brute, "{name}");
+                let any = accel.occluded(&g, ray, 0.0, 1e300, None);
+                assert_eq!(any, brute.is_finite(), "{name}");
+                assert_eq!(occluded & (1 << l) != 0, any, "{name}");
+                hits += brute.is_finite() as u32;
+            }
+        }
+        assert!(hits > 100, "{name}: only {hits} rays hit");
+    }
+}
+
+#[test]
+fn ordinary_meshes_keep_the_sah_tree() {
+    for mesh in [sphere(), bvhbench::noisy_grid(60)] {
+        let accel = Accel::build(&bvhbench::geometry(&mesh), 4.0);
+        assert_eq!(accel.triangles().repaired, 0);
+        assert!(accel.triangles().stack_peak() <= 32);
+    }
+}

@@ -11,6 +11,7 @@
 //! | --- | --- |
 //! | `node.rs` | the layout ([`Node8`](node::Node8), [`Tri4`](node::Tri4), leaf references) and the build |
 //! | `collapse.rs` | the binary tree to the 8-wide one |
+//! | `median.rs` | the depth-bounded fallback for subtrees the collapse would make deeper than the stack |
 //! | `prep.rs` | a ray's preparation for the tests ([`Prep`]) and the error bounds |
 //! | `lanes.rs` | the lane operations the tests are written in, and portable lanes |
 //! | `kernels.rs` | the box and triangle tests of one ray, over the lanes |
@@ -29,6 +30,7 @@ mod batch;
 mod collapse;
 mod kernels;
 mod lanes;
+mod median;
 mod node;
 #[cfg(target_arch = "x86_64")]
 mod packet;
@@ -55,6 +57,8 @@ use lanes::Scalar;
 #[cfg(target_arch = "x86_64")]
 use simd::{Avx2, OnAvx2};
 use stream::StreamJob;
+#[cfg(test)]
+pub(crate) use traverse::STACK;
 use traverse::{Closest, ClosestJob, Occluded, OccludedJob};
 
 /// Rays traced together by the packet traversal ([`Wide::closest_packet`]).
@@ -71,6 +75,10 @@ pub(crate) struct Wide {
     /// traversal's rounding bound).
     #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     reach: f32,
+    /// Subtrees the build emitted by the median fallback (`median.rs`),
+    /// because the SAH collapse made them deeper than the stack.
+    #[cfg_attr(not(test), allow(dead_code))]
+    pub(crate) repaired: u32,
 }
 
 /// The kernels this CPU runs.

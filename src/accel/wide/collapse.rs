@@ -3,13 +3,22 @@
 //! Traversal on GPUs Through Compressed Wide BVHs", HPG 2017), with leaf
 //! costs counted in blocks of four triangles, as they are tested.
 //!
+//! A subtree whose traversal would hold more stack entries than the
+//! traversal stack has ([`STACK`]; the SAH tree is then degenerate: see
+//! `median.rs`) is emitted by the depth-bounded median build instead.
+//!
 //! Promise: every triangle of the binary tree lands in exactly one leaf,
-//! and each leaf's blocks are contiguous, in the order leaves are met.
+//! each leaf's blocks are contiguous, in the order leaves are met, and no
+//! traversal of the tree holds more than [`STACK`] entries at once
+//! ([`Wide::stack_peak`]).
 
 use glam::Vec3;
+use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
 
-use super::node::{block, empty_node, leaf_ref, set_child, MAX_LEAF_BLOCKS};
+use super::median;
+use super::node::{empty_node, leaf_blocks, set_child, MAX_LEAF_BLOCKS};
+use super::traverse::STACK;
 use super::Wide;
 
 /// Slots of a wide node.
@@ -42,6 +51,8 @@ struct Dp<'a> {
     split: Vec<[Split; WIDTH]>,
     /// Whether `n` as a single child is a leaf.
     leaf: Vec<bool>,
+    /// Triangles below `n`.
+    count: Vec<u32>,
 }
 
 impl Dp<'_> {
@@ -55,10 +66,12 @@ impl Dp<'_> {
             self.cost[n] = [c; WIDTH];
             self.split[n] = [SELF; WIDTH];
             self.leaf[n] = true;
+            self.count[n] = node.prim_count;
             return node.prim_count;
         }
         let (l, r) = (node.first_index as usize, node.first_index as usize + 1);
         let count = self.solve(l) + self.solve(r);
+        self.count[n] = count;
         // As an inner node, its children share the eight slots (recomputed
         // by `children` when emitting).
         let (best8, split8) = self.distribute(l, r, WIDTH);
@@ -126,8 +139,44 @@ impl Dp<'_> {
     }
 }
 
-/// Builds the wide BVH of `bvh2` (leaves of one triangle each, or more).
-pub(super) fn collapse(bvh2: &Bvh2, tris: &[[Vec3; 3]], costs: Costs) -> Wide {
+/// The stack need of subtrees as the dynamic program emits them.
+struct Peaks<'a> {
+    dp: &'a Dp<'a>,
+    /// `peak[n]`, once known; `u32::MAX` before.
+    memo: Vec<u32>,
+}
+
+impl Peaks<'_> {
+    /// The most stack entries a traversal below `n` (an inner node of the
+    /// wide tree) holds at once: a node of `k` children writes all `k`
+    /// before it takes the nearest, and keeps the other `k - 1` while it
+    /// visits that one (the packet and single-ray traversals alike).
+    fn peak(&mut self, n: usize) -> usize {
+        if self.memo[n] != u32::MAX {
+            return self.memo[n] as usize;
+        }
+        let kids = self.dp.children(n);
+        let k = kids.len();
+        let below = kids
+            .iter()
+            .filter(|&&c| !self.dp.leaf[c])
+            .map(|&c| self.peak(c))
+            .max();
+        let p = below.map_or(k, |b| k.max(k - 1 + b));
+        self.memo[n] = p.min(u32::MAX as usize - 1) as u32;
+        p
+    }
+
+    /// Whether subtree `n` (an inner node) can be emitted within `budget`
+    /// entries: as the program chose, or else by the median build.
+    fn fits(&mut self, n: usize, budget: usize) -> bool {
+        self.peak(n) <= budget || median::peak(self.dp.count[n] as usize) <= budget
+    }
+}
+
+/// Builds the wide BVH of `bvh2` (leaves of one triangle each, or more)
+/// over `tris`, whose boxes are `boxes`.
+pub(super) fn collapse(bvh2: &Bvh2, tris: &[[Vec3; 3]], boxes: &[Aabb], costs: Costs) -> Wide {
     let costs = Costs {
         max_leaf: costs.max_leaf.clamp(1, 4 * MAX_LEAF_BLOCKS),
         ..costs
@@ -139,55 +188,93 @@ pub(super) fn collapse(bvh2: &Bvh2, tris: &[[Vec3; 3]], costs: Costs) -> Wide {
         cost: vec![[0.0; WIDTH]; n],
         split: vec![[SELF; WIDTH]; n],
         leaf: vec![false; n],
+        count: vec![0; n],
     };
     dp.solve(0);
-    let mut w = Wide {
-        nodes: Vec::with_capacity(tris.len() / 16 + 1),
-        blocks: Vec::with_capacity(tris.len() / 3 + 1),
-        reach: 0.0,
+    let mut e = Emit {
+        w: Wide {
+            nodes: Vec::with_capacity(tris.len() / 16 + 1),
+            blocks: Vec::with_capacity(tris.len() / 3 + 1),
+            reach: 0.0,
+            repaired: 0,
+        },
+        peaks: Peaks {
+            dp: &dp,
+            memo: vec![u32::MAX; n],
+        },
+        boxes,
+        tris,
     };
-    w.nodes.push(empty_node());
+    e.w.nodes.push(empty_node());
     if dp.leaf[0] || bvh2.nodes[0].is_leaf() {
         // The whole tree is one leaf: a root node with one child.
-        let r = emit_leaf(&mut w, bvh2, 0, tris);
-        set_child(&mut w.nodes[0], 0, bvh2.nodes[0].aabb(), r);
+        let r = e.leaf(0);
+        set_child(&mut e.w.nodes[0], 0, bvh2.nodes[0].aabb(), r);
     } else {
-        emit(&mut w, &dp, 0, 0, tris);
+        // Fits: the median build of as many triangles as leaf references
+        // can address does (`median::peak`).
+        e.node(0, 0, STACK);
     }
-    w
+    e.w
 }
 
-/// Fills wide node `index` from BVH2 node `n`: its leaves' blocks first
-/// (adjacent in memory), then its inner children in consecutive slots.
-fn emit(w: &mut Wide, dp: &Dp, n: usize, index: usize, tris: &[[Vec3; 3]]) {
-    let kids = dp.children(n);
-    let mut inner = Vec::new();
-    for (slot, &k) in kids.iter().enumerate() {
-        let aabb = dp.bvh2.nodes[k].aabb();
-        if dp.leaf[k] {
-            let r = emit_leaf(w, dp.bvh2, k, tris);
-            set_child(&mut w.nodes[index], slot, aabb, r);
-        } else {
-            let i = w.nodes.len();
-            w.nodes.push(empty_node());
-            set_child(&mut w.nodes[index], slot, aabb, i as u32);
-            inner.push((k, i));
+/// The emission of the wide tree.
+struct Emit<'a> {
+    w: Wide,
+    peaks: Peaks<'a>,
+    boxes: &'a [Aabb],
+    tris: &'a [[Vec3; 3]],
+}
+
+impl Emit<'_> {
+    /// Fills wide node `index` from BVH2 node `n`, whose traversal may hold
+    /// `budget` stack entries ([`Peaks::fits`] must hold): its leaves'
+    /// blocks first (adjacent in memory), then its inner children in
+    /// consecutive slots. As the program chose where each inner child fits
+    /// the budget the others leave it, else by the median build.
+    fn node(&mut self, n: usize, index: usize, budget: usize) {
+        let dp = self.peaks.dp;
+        let kids = dp.children(n);
+        let rest = budget.saturating_sub(kids.len() - 1);
+        let as_chosen =
+            kids.len() <= budget && kids.iter().all(|&k| dp.leaf[k] || self.peaks.fits(k, rest));
+        if !as_chosen {
+            self.median(n, index);
+            return;
+        }
+        let mut inner = Vec::new();
+        for (slot, &k) in kids.iter().enumerate() {
+            let aabb = dp.bvh2.nodes[k].aabb();
+            if dp.leaf[k] {
+                let r = self.leaf(k);
+                set_child(&mut self.w.nodes[index], slot, aabb, r);
+            } else {
+                let i = self.w.nodes.len();
+                self.w.nodes.push(empty_node());
+                set_child(&mut self.w.nodes[index], slot, aabb, i as u32);
+                inner.push((k, i));
+            }
+        }
+        for (k, i) in inner {
+            self.node(k, i, rest);
         }
     }
-    for (k, i) in inner {
-        emit(w, dp, k, i, tris);
-    }
-}
 
-/// Emits the triangles under BVH2 node `n` as one leaf.
-fn emit_leaf(w: &mut Wide, bvh2: &Bvh2, n: usize, tris: &[[Vec3; 3]]) -> u32 {
-    let mut ids = Vec::new();
-    collect(bvh2, n, &mut ids);
-    let start = w.blocks.len() as u32;
-    for chunk in ids.chunks(4) {
-        w.blocks.push(block(chunk, tris));
+    /// Fills wide node `index` with the median build over the triangles
+    /// below BVH2 node `n`.
+    fn median(&mut self, n: usize, index: usize) {
+        let mut ids = Vec::new();
+        collect(self.peaks.dp.bvh2, n, &mut ids);
+        median::emit(&mut self.w, index, &mut ids, self.boxes, self.tris);
+        self.w.repaired += 1;
     }
-    leaf_ref(start, w.blocks.len() as u32 - start)
+
+    /// Emits the triangles under BVH2 node `n` as one leaf.
+    fn leaf(&mut self, n: usize) -> u32 {
+        let mut ids = Vec::new();
+        collect(self.peaks.dp.bvh2, n, &mut ids);
+        leaf_blocks(&mut self.w, &ids, self.tris)
+    }
 }
 
 fn collect(bvh2: &Bvh2, n: usize, ids: &mut Vec<u32>) {

@@ -15,6 +15,7 @@ use obvhs::ploc::{PlocSearchDistance, SortPrecision};
 use obvhs::BvhBuildParams;
 
 use super::collapse::{self, Costs};
+use super::traverse::STACK;
 use super::Wide;
 
 /// An inner node: eight child boxes as planes (`min x, max x, min y, ...`,
@@ -105,16 +106,36 @@ impl Wide {
             return Wide::default();
         }
         let bvh2 = build_bvh2(boxes, params.bvh2, &mut Default::default());
-        let w = collapse::collapse(&bvh2, tris, params.costs);
+        let w = collapse::collapse(&bvh2, tris, boxes, params.costs);
         let reach = boxes.iter().fold(0.0f32, |m, b| {
             m.max(b.min.abs().max_element())
                 .max(b.max.abs().max_element())
         });
-        Wide {
+        let w = Wide {
             nodes: rehouse(w.nodes),
             blocks: rehouse(w.blocks),
             reach,
+            repaired: w.repaired,
+        };
+        debug_assert!(w.stack_peak() <= STACK, "{}", w.stack_peak());
+        w
+    }
+
+    /// The most traversal stack entries any traversal of the tree holds at
+    /// once, counted on the nodes as emitted (see `collapse.rs`).
+    pub(crate) fn stack_peak(&self) -> usize {
+        // Nodes are emitted parents first: children have larger indices.
+        let mut peak = vec![0usize; self.nodes.len()];
+        for (i, n) in self.nodes.iter().enumerate().rev() {
+            let slots = (0..8).filter(|&s| n.b[0][s] <= n.b[1][s]);
+            let k = slots.clone().count();
+            let below = slots
+                .filter(|&s| !is_leaf(n.child[s]))
+                .map(|s| peak[n.child[s] as usize])
+                .max();
+            peak[i] = below.map_or(k, |b| k.max(k - 1 + b));
         }
+        peak.first().copied().unwrap_or(0)
     }
 }
 
@@ -163,6 +184,16 @@ pub(crate) fn block(ids: &[u32], tris: &[[Vec3; 3]]) -> Tri4 {
         b.id[lane] = id;
     }
     b
+}
+
+/// Appends the blocks of the triangles `ids` (at most
+/// `4 * MAX_LEAF_BLOCKS`) of `tris` to `w`'s, as one leaf: its reference.
+pub(crate) fn leaf_blocks(w: &mut Wide, ids: &[u32], tris: &[[Vec3; 3]]) -> u32 {
+    let start = w.blocks.len() as u32;
+    for chunk in ids.chunks(4) {
+        w.blocks.push(block(chunk, tris));
+    }
+    leaf_ref(start, w.blocks.len() as u32 - start)
 }
 
 /// Moves `v` into memory backed by huge pages where the OS offers them on

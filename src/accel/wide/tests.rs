@@ -190,3 +190,20 @@ fn camera_and_shadow_rays_are_coherent_and_random_rays_are_not() {
     assert_eq!(share(&w.incoherent), 0.0);
     assert!(!coherent(&w.primary[..1]), "one ray is not a packet");
 }
+
+#[test]
+fn the_median_build_fits_the_stack_for_every_addressable_count() {
+    use super::median::peak;
+    use super::STACK;
+    // A tree of 16 * 8^L triangles has L full levels of eight-way nodes
+    // over leaves of 16: the root holds 8 entries, each level below 7 more
+    // (one taken), so 7 L + 1 at the deepest node.
+    for levels in 1..=8u32 {
+        assert_eq!(peak(16 * 8usize.pow(levels)), 7 * levels as usize + 1);
+    }
+    assert_eq!(peak(1), 1);
+    assert_eq!(peak(16), 1);
+    assert_eq!(peak(17), 2);
+    // Leaf references address 2^27 blocks of four: 2^29 triangles.
+    assert!(peak(1 << 29) <= STACK, "{}", peak(1 << 29));
+}
