@@ -54,6 +54,11 @@ pub enum Error {
     /// overwrite an input.
     #[error("{0}")]
     Usage(String),
+    /// No GPU can run the wgpu backend (no adapter, none of the name asked
+    /// for, a colour format it cannot render into, a mesh beyond its
+    /// limits), or the GPU reported an error; the message says what to do.
+    #[error("GPU: {0}")]
+    Gpu(String),
     /// Something failed that no input or argument explains: a thread pool,
     /// a plot or JSON encoding, a benchmark peer library.
     #[error("internal error: {0}")]

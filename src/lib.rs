@@ -38,6 +38,7 @@ pub mod error;
 pub mod export;
 pub mod film;
 pub mod geometry;
+pub mod gpu;
 pub mod light;
 pub mod lighting;
 pub mod oracle;

@@ -39,6 +39,9 @@ pub enum Command {
     Report(ReportArgs),
     /// Benchmark BVH traversal on a mesh (the workloads of docs/bvh-bench.md).
     BvhBench(BenchArgs),
+    /// Write a shading mode's vertex and fragment shaders (WGSL, or GLSL
+    /// 430 core), the lighting equation included (docs/gpu.md).
+    Shader(ShaderArgs),
 }
 
 /// `phongref report`.
@@ -233,6 +236,47 @@ pub struct RasterArgs {
     /// Print the scene plan: what the rasterizer keeps, leaves out, and why.
     #[arg(long)]
     pub explain: bool,
+    /// Where to draw: the CPU rasterizer, or a GPU through wgpu
+    /// (docs/gpu.md).
+    #[arg(long, value_enum, default_value = "cpu")]
+    pub backend: BackendArg,
+    /// With --backend wgpu: the first adapter whose name contains NAME
+    /// (case-insensitive; default: WGPU_ADAPTER_NAME, else wgpu's choice).
+    #[arg(long, value_name = "NAME")]
+    pub adapter: Option<String>,
+}
+
+/// `raster --backend`.
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum BackendArg {
+    /// The CPU rasterizer.
+    Cpu,
+    /// A GPU through wgpu.
+    Wgpu,
+}
+
+/// `phongref shader`.
+#[derive(Args)]
+pub struct ShaderArgs {
+    /// The shading language.
+    #[arg(long, value_enum)]
+    pub lang: LangArg,
+    /// The shading mode (default: all three).
+    #[arg(long, value_enum)]
+    pub mode: Option<ModeArg>,
+    /// The folder the files go to: <mode>.wgsl, or <mode>.vert and
+    /// <mode>.frag.
+    #[arg(short = 'o', long = "output", value_name = "DIR")]
+    pub out: PathBuf,
+}
+
+/// `shader --lang`.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum LangArg {
+    /// WGSL, as phongref runs it.
+    Wgsl,
+    /// GLSL 430 core, translated from the WGSL by naga.
+    Glsl,
 }
 
 /// `--terminator`.

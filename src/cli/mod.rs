@@ -7,9 +7,11 @@ mod bvh_bench;
 mod compare;
 mod output;
 mod raster;
+mod raster_gpu;
 mod render;
 mod report;
 mod scene;
+mod shader;
 
 use std::process::ExitCode;
 
@@ -25,6 +27,7 @@ pub fn run(command: Command) -> phongref::Result<ExitCode> {
         Command::Scene(a) => scene::run(a).map(done),
         Command::Raster(a) => raster::run(a).map(done),
         Command::Report(a) => report::run(a).map(done),
+        Command::Shader(a) => shader::run(a).map(done),
         Command::BvhBench(a) => bvh_bench::run(a).map(|agree| {
             if agree {
                 ExitCode::SUCCESS

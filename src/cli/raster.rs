@@ -8,11 +8,20 @@ use phongref::raster::{Mode, Rasterizer, TimedFrames};
 use phongref::scene::Scene;
 use phongref::{Error, Result};
 
-use super::args::{self, RasterArgs};
+use super::args::{self, BackendArg, RasterArgs};
 use super::output::{self, Progress};
 
-/// Draws the frames, writes the EXR (and PNG) and prints the summary.
+/// Draws the frames, writes the EXR (and PNG) and prints the summary; on
+/// the GPU with `--backend wgpu`.
 pub fn run(args: RasterArgs) -> Result<()> {
+    if args.backend == BackendArg::Wgpu {
+        return super::raster_gpu::run(args);
+    }
+    if args.adapter.is_some() {
+        return Err(Error::Usage(
+            "--adapter chooses a GPU: it needs --backend wgpu".into(),
+        ));
+    }
     let mode: Mode = args.mode.into();
     let (exr, png) = output::image_paths(&args.scene, &args.out, &format!("-{mode}"))?;
     if args.repeat == 0 {

@@ -43,7 +43,9 @@ use crate::sampling::{hash4, stratified, unit2};
 use crate::scene::Scene;
 
 use coverage::{Counter, Coverage, DepthBuffer, Viewport, EMPTY};
-use mesh::IndexedMesh;
+pub(crate) use mesh::IndexedMesh;
+#[cfg(feature = "gpu")]
+pub(crate) use resolve::face_normal;
 
 /// A rasterizer shading mode (docs/scene-format.md, "Shading modes of the
 /// rasterizer").
@@ -184,6 +186,28 @@ pub fn light_sample_uv(light: usize, s: u32, n: u32) -> [f64; 2] {
     )
 }
 
+/// Per light, its fixed area-light sample positions in f32 (empty for
+/// lights that are not area lights): what every rasterizer evaluates them
+/// at, the CPU's and the GPU's.
+pub(crate) fn fixed_light_samples<R>(lights: &[Light<R>]) -> Vec<Vec<[f32; 2]>>
+where
+    R: crate::real::Real,
+{
+    lights
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            if !l.is_area() {
+                return Vec::new();
+            }
+            let n = l.samples.max(1);
+            (0..n)
+                .map(|s| light_sample_uv(i, s, n).map(|x| x as f32))
+                .collect()
+        })
+        .collect()
+}
+
 impl<'a> Rasterizer<'a> {
     /// Prepares `geometry` (built from `scene` with tessellated spheres;
     /// analytic spheres in `geometry.spheres` are not drawn).
@@ -204,19 +228,7 @@ impl<'a> Rasterizer<'a> {
 
     fn with_plan(scene: &'a Scene, geometry: &Geometry, plan: Plan) -> Self {
         let lights: Vec<Light<f32>> = scene.lights.iter().map(|l| l.cast()).collect();
-        let light_uv = lights
-            .iter()
-            .enumerate()
-            .map(|(i, l)| {
-                if !l.is_area() {
-                    return Vec::new();
-                }
-                let n = l.samples.max(1);
-                (0..n)
-                    .map(|s| light_sample_uv(i, s, n).map(|x| x as f32))
-                    .collect()
-            })
-            .collect();
+        let light_uv = fixed_light_samples(&lights);
         Rasterizer {
             scene,
             mesh: IndexedMesh::build(geometry),

@@ -320,7 +320,7 @@ impl Frame<'_> {
 }
 
 /// The unit geometric normal of a triangle (zero if degenerate).
-fn face_normal(p: [DVec3; 3]) -> DVec3 {
+pub(crate) fn face_normal(p: [DVec3; 3]) -> DVec3 {
     (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero()
 }
 

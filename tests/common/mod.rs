@@ -3,6 +3,8 @@
 //! independent camera, and the generated OBJ/MTL of `reference/meshes`.
 #![allow(dead_code, clippy::too_many_arguments)]
 
+#[cfg(feature = "gpu")]
+pub mod gpu;
 pub mod independent;
 
 use std::path::{Path, PathBuf};
