@@ -71,8 +71,9 @@ pub enum Mask {
 }
 
 impl Mask {
-    /// Per-pixel inclusion for images like `reference`.
-    pub(crate) fn select(&self, reference: &Film) -> Result<Vec<bool>> {
+    /// Per-pixel inclusion for images like `reference`, row-major from the
+    /// top left: the pixels [`compare`] measures.
+    pub fn select(&self, reference: &Film) -> Result<Vec<bool>> {
         let n = reference.alpha.len();
         match self {
             Mask::All => Ok(vec![true; n]),
