@@ -105,12 +105,14 @@ impl Film {
                 AttributeValue::Text(Text::from(v.as_str())),
             );
         }
-        write_atomic(path, |file| {
+        write_atomic(path, |w| {
             image
                 .write()
                 .non_parallel()
-                .to_buffered(file)
-                .map_err(|e| std::io::Error::other(e.to_string()))
+                .to_buffered(&mut *w)
+                .map_err(|e| std::io::Error::other(e.to_string()))?;
+            std::io::Write::flush(w)?;
+            sort_exr_header(w.get_mut())
         })
     }
 
@@ -273,6 +275,65 @@ impl Repairs {
     }
 }
 
+/// Rewrites the header of the single-part EXR `file` with its attributes
+/// sorted by name. The exr crate writes the text attributes in hash-map
+/// order, which differs from run to run; sorted, one image always writes
+/// the same bytes (a corpus's shards and its whole render agree byte for
+/// byte). The header keeps its length, so the chunk offsets after it stay
+/// valid; EXR readers take attributes in any order.
+fn sort_exr_header(file: &mut std::fs::File) -> std::io::Result<()> {
+    use std::io::{Read, Seek, SeekFrom, Write};
+    file.seek(SeekFrom::Start(0))?;
+    let mut header = Vec::new();
+    Read::by_ref(file).take(1 << 16).read_to_end(&mut header)?;
+    if sorted_exr_attributes(&mut header).is_some() {
+        file.seek(SeekFrom::Start(0))?;
+        file.write_all(&header)?;
+    }
+    Ok(())
+}
+
+/// Sorts the attributes of the EXR header at the start of `bytes` by name,
+/// in place; `None` (and `bytes` untouched) for a multi-part file or a
+/// header that does not end within `bytes`.
+fn sorted_exr_attributes(bytes: &mut [u8]) -> Option<()> {
+    const MAGIC: [u8; 4] = [0x76, 0x2f, 0x31, 0x01];
+    const MULTIPART: u8 = 0x10; // bit 12 of the version field
+    if bytes.get(..4)? != MAGIC || bytes.get(5)? & MULTIPART != 0 {
+        return None;
+    }
+    let zero_after = |at: usize| {
+        bytes
+            .get(at..)?
+            .iter()
+            .position(|&b| b == 0)
+            .map(|p| at + p)
+    };
+    let (start, mut at) = (8, 8);
+    let mut records = Vec::new();
+    loop {
+        let name_end = zero_after(at)?;
+        if name_end == at {
+            break;
+        }
+        let size_at = zero_after(name_end + 1)? + 1;
+        let size = i32::from_le_bytes(bytes.get(size_at..size_at + 4)?.try_into().ok()?);
+        let end = size_at + 4 + usize::try_from(size).ok()?;
+        if end > bytes.len() {
+            return None;
+        }
+        records.push((bytes[at..name_end].to_vec(), at..end));
+        at = end;
+    }
+    records.sort_by(|a, b| a.0.cmp(&b.0));
+    let sorted: Vec<u8> = records
+        .iter()
+        .flat_map(|(_, r)| bytes[r.clone()].to_vec())
+        .collect();
+    bytes[start..at].copy_from_slice(&sorted);
+    Some(())
+}
+
 /// Writes `values` into every `stride`-th element of `dst` from `first`.
 fn fill(dst: &mut [f32], first: usize, stride: usize, values: impl Iterator<Item = f32>) {
     for (d, v) in dst.iter_mut().skip(first).step_by(stride).zip(values) {
@@ -356,4 +417,39 @@ pub(crate) fn write_atomic(
     }
     tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_exr_is_the_same_bytes_every_time_it_is_written() {
+        let mut film = Film::new(3, 2);
+        film.set(1, 1, [0.25, 0.5, 2.0], 1.0);
+        let attributes: Vec<(String, String)> = (0..6)
+            .map(|i| (format!("phongref:key{}", 5 - i), format!("value {i}")))
+            .collect();
+        let d = tempfile::tempdir().unwrap();
+        let first = d.path().join("first.exr");
+        film.write_exr(&first, &attributes).unwrap();
+        // Six attributes in hash-map order would come out in one of 720
+        // orders; every write must give the first one's bytes.
+        for k in 0..8 {
+            let again = d.path().join(format!("{k}.exr"));
+            film.write_exr(&again, &attributes).unwrap();
+            assert_eq!(
+                std::fs::read(&again).unwrap(),
+                std::fs::read(&first).unwrap()
+            );
+        }
+        assert_eq!(Film::read_exr(&first).unwrap().rgb, film.rgb);
+        let read = Film::read_exr_attributes(&first).unwrap();
+        for (k, v) in &attributes {
+            assert_eq!(read.get(k), Some(v));
+        }
+        let mut not_exr = *b"not an EXR header";
+        assert_eq!(sorted_exr_attributes(&mut not_exr), None);
+        assert_eq!(&not_exr, b"not an EXR header");
+    }
 }
