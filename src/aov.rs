@@ -54,6 +54,19 @@ impl AovSet {
     pub fn any(&self) -> bool {
         self.depth || self.normal || self.prim
     }
+
+    /// The names of the AOVs asked for, in the order depth, normal, prim
+    /// (what [`AovSet::parse`] reads back).
+    pub fn names(&self) -> Vec<&'static str> {
+        [
+            (self.depth, "depth"),
+            (self.normal, "normal"),
+            (self.prim, "prim"),
+        ]
+        .into_iter()
+        .filter_map(|(on, name)| on.then_some(name))
+        .collect()
+    }
 }
 
 /// The AOV channels of an image, each present or not.

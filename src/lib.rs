@@ -34,6 +34,7 @@ pub mod accel;
 pub mod aov;
 pub mod bvhbench;
 pub mod camera;
+pub mod corpus;
 pub mod error;
 pub mod export;
 pub mod film;

@@ -75,3 +75,79 @@ pub fn exr_attributes(scene: &Scene, options: &str) -> Vec<(String, String)> {
         ("phongref:options".into(), options.into()),
     ]
 }
+
+/// The `phongref:options` EXR attribute of a reference render: the
+/// tessellation choice and the effective settings
+/// (`render tessellate=false shadows=true spp=1 ...`).
+pub fn render_description(tessellate: bool, options: &RenderOptions, scene: &Scene) -> String {
+    format!("render tessellate={tessellate} {}", options.describe(scene))
+}
+
+/// What one reference render cost and counted: `phongref render --json`,
+/// and each scene's `stats` in a corpus manifest. The times and `mrays`
+/// vary from run to run; the counts do not.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RenderSummary {
+    /// Seconds to read and validate the scene and its meshes.
+    pub load_s: f64,
+    /// Seconds to build geometry and BVH.
+    pub build_s: f64,
+    /// Seconds to ray-cast.
+    pub render_s: f64,
+    /// Camera rays traced.
+    pub primary_rays: u64,
+    /// Shadow rays traced.
+    pub shadow_rays: u64,
+    /// Millions of rays (camera and shadow) a second.
+    pub mrays: f64,
+    /// Worker threads.
+    pub threads: usize,
+    /// NaN values repaired.
+    pub nan_values: u64,
+    /// Values beyond the image's range held at its largest.
+    pub saturated_values: u64,
+}
+
+impl RenderSummary {
+    /// The summary of a render of `prepared` that gave `stats` in
+    /// `render_s` seconds on `threads` workers.
+    pub fn new(
+        prepared: &Prepared,
+        stats: &RenderStats,
+        render_s: f64,
+        threads: usize,
+    ) -> RenderSummary {
+        let rays = stats.primary_rays + stats.shadow_rays;
+        RenderSummary {
+            load_s: prepared.load_s,
+            build_s: prepared.build_s,
+            render_s,
+            primary_rays: stats.primary_rays,
+            shadow_rays: stats.shadow_rays,
+            mrays: rays as f64 / render_s.max(1e-9) / 1e6,
+            threads,
+            nan_values: stats.repairs.nan_values,
+            saturated_values: stats.repairs.saturated_values,
+        }
+    }
+
+    /// The `--json` object, its keys in the order above.
+    pub fn json(&self) -> serde_json::Value {
+        serde_json::to_value(self).unwrap_or_default()
+    }
+
+    /// The summary line's tail: `0.012 s (load 0.001 s, build 0.000 s),
+    /// 1024 primary + 2048 shadow rays, 25.60 Mrays/s, 2 threads`.
+    pub fn text(&self) -> String {
+        format!(
+            "{:.3} s (load {:.3} s, build {:.3} s), {} primary + {} shadow rays, {:.2} Mrays/s, {} threads",
+            self.render_s,
+            self.load_s,
+            self.build_s,
+            self.primary_rays,
+            self.shadow_rays,
+            self.mrays,
+            self.threads
+        )
+    }
+}

@@ -24,7 +24,7 @@ use crate::sampling::{light_uv, pixel_offset};
 use crate::scene::{Scene, Terminator};
 
 /// The floating-point type the lighting equation is evaluated in.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Precision {
     /// Double precision: the reference.
@@ -98,11 +98,7 @@ impl RenderOptions {
 
     /// ` aovs=depth,prim`, or nothing.
     fn describe_aovs(&self) -> String {
-        let a = self.aovs;
-        let names: Vec<&str> = [(a.depth, "depth"), (a.normal, "normal"), (a.prim, "prim")]
-            .into_iter()
-            .filter_map(|(on, name)| on.then_some(name))
-            .collect();
+        let names = self.aovs.names();
         if names.is_empty() {
             String::new()
         } else {

@@ -39,6 +39,8 @@ pub enum Command {
     Report(ReportArgs),
     /// Benchmark BVH traversal on a mesh (the workloads of docs/bvh-bench.md).
     BvhBench(BenchArgs),
+    /// Work with the manifests of corpus renders (docs/corpus.md).
+    Manifest(ManifestArgs),
 }
 
 /// `phongref report`.
@@ -176,11 +178,17 @@ pub struct OutputArgs {
 /// `phongref render`.
 #[derive(Args)]
 pub struct RenderArgs {
-    /// The scene file (.toml or .json).
-    pub scene: PathBuf,
+    /// The scene file (.toml or .json); with --out-dir, any number of
+    /// scene files and folders (searched recursively for *.toml and
+    /// *.json).
+    #[arg(required = true, value_name = "SCENE_OR_DIR")]
+    pub scenes: Vec<PathBuf>,
     /// Where the images go, threads, JSON.
     #[command(flatten)]
     pub out: OutputArgs,
+    /// Corpus options: the output folder, PNGs, --force, --shard.
+    #[command(flatten)]
+    pub corpus: CorpusArgs,
     /// Trace no shadow rays.
     #[arg(long)]
     pub no_shadows: bool,
@@ -214,6 +222,54 @@ pub struct RenderArgs {
     /// N.Z), prim (prim.id, prim.surface).
     #[arg(long, value_name = "LIST")]
     pub aov: Option<String>,
+}
+
+/// `phongref render SCENE_OR_DIR... --out-dir DIR`: a corpus.
+#[derive(Args)]
+pub struct CorpusArgs {
+    /// Render a corpus into DIR: one EXR per scene at its path relative to
+    /// the folder it was found in, and DIR/manifest.json.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["output", "png", "explain"])]
+    pub out_dir: Option<PathBuf>,
+    /// With --out-dir: a PNG beside every EXR.
+    #[arg(long, requires = "out_dir")]
+    pub pngs: bool,
+    /// With --out-dir: render every scene, also those unchanged since the
+    /// manifest was written.
+    #[arg(long, requires = "out_dir")]
+    pub force: bool,
+    /// With --out-dir: render only the K-th of N slices of the sorted scene
+    /// list (K from 0, as JOB_COMPLETION_INDEX); the manifest is then
+    /// DIR/manifest.K-of-N.json.
+    #[arg(long, value_name = "K/N", requires = "out_dir")]
+    pub shard: Option<String>,
+}
+
+/// `phongref manifest`.
+#[derive(Args)]
+pub struct ManifestArgs {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: ManifestCommand,
+}
+
+/// `phongref manifest ...`.
+#[derive(Subcommand)]
+pub enum ManifestCommand {
+    /// Join the manifests of the shards of a corpus render into the one an
+    /// unsharded render writes.
+    Merge(MergeArgs),
+}
+
+/// `phongref manifest merge`.
+#[derive(Args)]
+pub struct MergeArgs {
+    /// The shards' manifests (manifest.K-of-N.json).
+    #[arg(required = true, value_name = "MANIFEST")]
+    pub manifests: Vec<PathBuf>,
+    /// The merged manifest (the shards' outputs belong beside it).
+    #[arg(short = 'o', long = "output", value_name = "MANIFEST")]
+    pub output: PathBuf,
 }
 
 /// `phongref raster`.

@@ -5,7 +5,9 @@
 pub mod args;
 mod bvh_bench;
 mod compare;
+mod manifest;
 mod output;
+mod progress;
 mod raster;
 mod render;
 mod report;
@@ -16,11 +18,11 @@ use std::process::ExitCode;
 use args::Command;
 
 /// Runs one command; the exit code on success (compare and bvh-bench have
-/// verdicts of their own).
+/// verdicts of their own, and a corpus render exits 2 when a scene failed).
 pub fn run(command: Command) -> phongref::Result<ExitCode> {
     let done = |()| ExitCode::SUCCESS;
     match command {
-        Command::Render(a) => render::run(a).map(done),
+        Command::Render(a) => render::run(a),
         Command::Compare(a) => compare::run(a),
         Command::Scene(a) => scene::run(a).map(done),
         Command::Raster(a) => raster::run(a).map(done),
@@ -32,5 +34,6 @@ pub fn run(command: Command) -> phongref::Result<ExitCode> {
                 ExitCode::from(1)
             }
         }),
+        Command::Manifest(a) => manifest::run(a).map(done),
     }
 }

@@ -1,23 +1,39 @@
 //! `phongref render`: the reference image of a scene.
 
+use std::process::ExitCode;
 use std::time::Instant;
 
 use phongref::aov::AovSet;
-use phongref::pipeline::{exr_attributes, Prepared};
-use phongref::raycast::{RenderOptions, RenderStats};
+use phongref::corpus::{self, Shard};
+use phongref::pipeline::{exr_attributes, render_description, Prepared, RenderSummary};
+use phongref::raycast::RenderOptions;
 use phongref::{Error, Result};
 
 use super::args::{self, RenderArgs};
 use super::output::{self, Progress};
+use super::progress::SceneProgress;
+
+/// Renders one scene, or a corpus with `--out-dir`.
+pub fn run(args: RenderArgs) -> Result<ExitCode> {
+    if args.corpus.out_dir.is_some() {
+        return render_corpus(&args);
+    }
+    single(args).map(|()| ExitCode::SUCCESS)
+}
 
 /// Renders, writes the EXR (and PNG) and prints the summary.
-pub fn run(args: RenderArgs) -> Result<()> {
-    let (exr, png) = output::image_paths(&args.scene, &args.out, "")?;
+fn single(args: RenderArgs) -> Result<()> {
+    let [scene] = args.scenes.as_slice() else {
+        return Err(Error::Usage(
+            "rendering several scenes needs --out-dir DIR (docs/corpus.md)".into(),
+        ));
+    };
+    let (exr, png) = output::image_paths(scene, &args.out, "")?;
     let options = options(&args)?;
     let threads = args::threads(args.out.threads)?;
     let ((prepared, film, stats, render_s), threads) =
         phongref::threads::with_threads(threads, || -> Result<_> {
-            let prepared = Prepared::load(&args.scene, args.tessellate)?;
+            let prepared = Prepared::load(scene, args.tessellate)?;
             for out in std::iter::once(&exr).chain(png.iter()) {
                 output::not_an_input(out, prepared.scene.input_files())?;
             }
@@ -32,22 +48,13 @@ pub fn run(args: RenderArgs) -> Result<()> {
             Ok((prepared, film, stats, start.elapsed().as_secs_f64()))
         })
         .and_then(|(r, n)| r.map(|r| (r, n)))?;
-    let described = format!(
-        "render tessellate={} {}",
-        args.tessellate,
-        options.describe(&prepared.scene)
-    );
+    let described = render_description(args.tessellate, &options, &prepared.scene);
     film.write_exr(&exr, &exr_attributes(&prepared.scene, &described))?;
     if let Some(png) = &png {
         film.write_png(png, args.out.srgb)?;
     }
     output::warn_repairs(&stats.repairs);
-    let summary = Summary {
-        prepared: &prepared,
-        stats: &stats,
-        render_s,
-        threads,
-    };
+    let summary = RenderSummary::new(&prepared, &stats, render_s, threads);
     if args.out.json {
         println!("{}", summary.json());
     } else {
@@ -99,44 +106,49 @@ fn options(args: &RenderArgs) -> Result<RenderOptions> {
     })
 }
 
-/// What the summary line and `--json` report.
-struct Summary<'a> {
-    prepared: &'a Prepared,
-    stats: &'a RenderStats,
-    render_s: f64,
-    threads: usize,
-}
-
-impl Summary<'_> {
-    fn mrays(&self) -> f64 {
-        let rays = self.stats.primary_rays + self.stats.shadow_rays;
-        rays as f64 / self.render_s.max(1e-9) / 1e6
+/// Renders a corpus into `--out-dir`, prints the summary; exit 2 when a
+/// scene failed.
+fn render_corpus(args: &RenderArgs) -> Result<ExitCode> {
+    let c = &args.corpus;
+    let job = corpus::Job {
+        out_dir: c.out_dir.clone().unwrap_or_default(),
+        options: options(args)?,
+        tessellate: args.tessellate,
+        pngs: c.pngs,
+        srgb: args.out.srgb,
+        force: c.force,
+        shard: c.shard.as_deref().map(Shard::parse).transpose()?,
+    };
+    let threads = args::threads(args.out.threads)?;
+    let scenes = job.scenes(&args.scenes)?;
+    let build = corpus::Build::current()?;
+    let guard = |out: &std::path::Path, scene: &phongref::Scene| {
+        output::not_an_input(out, scene.input_files())
+    };
+    let (run, _) = phongref::threads::with_threads(threads, || {
+        let mut progress = SceneProgress::new(scenes.len(), true);
+        let run = job.run(&scenes, &build, &guard, &mut |e| progress.event(e));
+        progress.finish();
+        run
+    })?;
+    let run = run?;
+    for ((_, outcome), entry) in run.outcomes.iter().zip(&run.manifest.scenes) {
+        let nan = entry.stats.as_ref().map_or(0, |s| s.nan_values);
+        if *outcome == corpus::Outcome::Rendered && nan > 0 {
+            eprintln!(
+                "phongref: warning: {}: the lighting equation produced {nan} NaN channel values (written as 0)",
+                entry.name
+            );
+        }
     }
-
-    fn json(&self) -> serde_json::Value {
-        serde_json::json!({
-            "load_s": self.prepared.load_s,
-            "build_s": self.prepared.build_s,
-            "render_s": self.render_s,
-            "primary_rays": self.stats.primary_rays,
-            "shadow_rays": self.stats.shadow_rays,
-            "mrays": self.mrays(),
-            "threads": self.threads,
-            "nan_values": self.stats.repairs.nan_values,
-            "saturated_values": self.stats.repairs.saturated_values,
-        })
+    if args.out.json {
+        output::emit(&format!("{}\n", run.json()))?;
+    } else {
+        output::emit(&run.text())?;
     }
-
-    fn text(&self) -> String {
-        format!(
-            "{:.3} s (load {:.3} s, build {:.3} s), {} primary + {} shadow rays, {:.2} Mrays/s, {} threads",
-            self.render_s,
-            self.prepared.load_s,
-            self.prepared.build_s,
-            self.stats.primary_rays,
-            self.stats.shadow_rays,
-            self.mrays(),
-            self.threads
-        )
-    }
+    Ok(if run.failures().is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(2)
+    })
 }

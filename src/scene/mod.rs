@@ -183,6 +183,10 @@ pub struct Scene {
     pub objects: Vec<Object>,
     /// Every file the scene reads besides itself (its OBJ meshes).
     pub mesh_files: Vec<PathBuf>,
+    /// Every MTL file its meshes name (`mtllib`), in the order read; one
+    /// that is missing is listed too (its faces get the default material,
+    /// and creating it would change the render).
+    pub material_files: Vec<PathBuf>,
 }
 
 /// The bytes of `path` if it is a regular file (or a link to one): a
@@ -248,10 +252,13 @@ impl Scene {
             .count() as u64
     }
 
-    /// The scene file and every mesh it reads: what an output must not
-    /// overwrite.
+    /// The scene file, every mesh it reads and every MTL file those name:
+    /// what an output must not overwrite, and what a corpus manifest
+    /// hashes.
     pub fn input_files(&self) -> impl Iterator<Item = &Path> {
-        std::iter::once(self.file.as_path()).chain(self.mesh_files.iter().map(PathBuf::as_path))
+        std::iter::once(self.file.as_path())
+            .chain(self.mesh_files.iter().map(PathBuf::as_path))
+            .chain(self.material_files.iter().map(PathBuf::as_path))
     }
 
     /// The index of the OpenGL default material (always present, last).
@@ -260,7 +267,9 @@ impl Scene {
     }
 }
 
-fn hex(bytes: &[u8]) -> String {
+/// Lower-case hexadecimal, two digits a byte (how SHA-256 digests are
+/// written).
+pub(crate) fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 

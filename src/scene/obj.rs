@@ -1,7 +1,7 @@
 //! Wavefront OBJ + MTL meshes through tobj, with the contract's rules for
 //! triangulation, materials and normals.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 
@@ -145,11 +145,14 @@ fn parse_index(
 }
 
 /// Loads an OBJ file; its MTL materials are appended to `materials` and
-/// `names`, and the mesh's faces refer to them.
+/// `names`, and the mesh's faces refer to them. Every MTL file the OBJ
+/// names is appended to `mtl_files`, read or not (a missing one is not an
+/// error, but creating it would change the render).
 pub(super) fn load(
     path: &Path,
     materials: &mut Vec<Material<f64>>,
     names: &mut Vec<String>,
+    mtl_files: &mut Vec<PathBuf>,
 ) -> Result<TriMesh> {
     let bytes = super::read_regular(path).map_err(|e| Error::io(path, e))?;
     let text = String::from_utf8(bytes)
@@ -167,9 +170,11 @@ pub(super) fn load(
     // The MTL goes through `mtl_text` first; its first error is kept here
     // (tobj would only say that some MTL failed).
     let mtl_error = std::cell::RefCell::new(None);
+    let named = std::cell::RefCell::new(Vec::new());
     let dir = path.parent().unwrap_or(Path::new(""));
     let loaded = tobj::load_obj_buf(&mut without_lines(&text).as_bytes(), &options, |lib| {
         let lib = dir.join(lib);
+        named.borrow_mut().push(lib.clone());
         match mtl_text(&lib) {
             Ok(Some(text)) => tobj::load_mtl_buf(&mut text.as_bytes()),
             Ok(None) => Err(tobj::LoadError::OpenFileFailed),
@@ -179,6 +184,7 @@ pub(super) fn load(
             }
         }
     });
+    mtl_files.extend(named.into_inner());
     if let Some(e) = mtl_error.into_inner() {
         return Err(e);
     }

@@ -2,7 +2,7 @@
 //! docs/scene-format.md, defaults applied, names resolved, meshes loaded.
 
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 
@@ -148,6 +148,7 @@ pub(super) fn resolve(file: &Path, src: &str, is_json: bool, def: SceneFile) -> 
         material_names.push(m.name.clone());
     }
     let mut objects = Vec::new();
+    let mut material_files = Vec::new();
     for (i, o) in def.object.iter().enumerate() {
         objects.push(object(
             &ctx,
@@ -156,6 +157,7 @@ pub(super) fn resolve(file: &Path, src: &str, is_json: bool, def: SceneFile) -> 
             &by_name,
             &mut materials,
             &mut material_names,
+            &mut material_files,
         )?);
     }
     materials.push(Material::opengl_default());
@@ -174,6 +176,7 @@ pub(super) fn resolve(file: &Path, src: &str, is_json: bool, def: SceneFile) -> 
             .filter_map(|o| o.mesh.as_ref())
             .map(|m| file.parent().unwrap_or(Path::new(".")).join(m))
             .collect(),
+        material_files,
         objects,
     })
 }
@@ -454,6 +457,7 @@ fn object(
     by_name: &HashMap<String, u32>,
     materials: &mut Vec<Material<f64>>,
     names: &mut Vec<String>,
+    mtl_files: &mut Vec<PathBuf>,
 ) -> Result<Object> {
     let p = |k: &str| at("object", i, k);
     let transform = transform(ctx, i, o)?;
@@ -501,7 +505,7 @@ fn object(
         (Some(mesh), _) => {
             let dir = ctx.file.parent().unwrap_or(Path::new("."));
             let path = dir.join(mesh);
-            Shape::Mesh(obj::load(&path, materials, names)?)
+            Shape::Mesh(obj::load(&path, materials, names, mtl_files)?)
         }
         (None, Some(ShapeKind::Sphere)) => {
             let center = o.center.unwrap_or([0.0; 3]);

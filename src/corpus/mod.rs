@@ -1,0 +1,23 @@
+//! Whole test corpora: folders of scenes rendered into folders of
+//! references, incrementally and in shards, and folders of images judged
+//! against them with CI-native reports (`phongref render DIR --out-dir`,
+//! `phongref manifest merge`, `phongref compare REF_DIR IMAGE_DIR`;
+//! docs/corpus.md).
+//!
+//! - [`discover`]: the files of a folder, named by their relative paths,
+//!   and the check that no two write the same outputs;
+//! - [`render`]: the corpus render ([`Job`]) and its incremental rule;
+//! - [`manifest`]: the manifest's schema, and [`merge`] of shards;
+//! - [`shard`]: `--shard K/N`;
+//! - [`identity`]: the build identity a manifest records.
+
+pub mod discover;
+pub mod identity;
+pub mod manifest;
+pub mod render;
+pub mod shard;
+
+pub use identity::Build;
+pub use manifest::{merge, Manifest};
+pub use render::{Job, Outcome, Run};
+pub use shard::Shard;
