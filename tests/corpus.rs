@@ -1,13 +1,18 @@
 //! Whole corpora (docs/corpus.md): a generated corpus of 30 small scenes
 //! rendered into a folder with its manifest, re-rendered incrementally,
-//! rendered in 3 shards and merged.
+//! rendered in 3 shards and merged, and compared folder against folder
+//! with JUnit output.
 
 mod common;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use common::{material, mesh, phongref_in, point, sphere, stderr, stdout, two_tone_obj, SceneText};
+use common::{
+    json_object, material, mesh, phongref_in, point, sphere, stderr, stdout, two_tone_obj,
+    SceneText,
+};
+use phongref::film::Film;
 use serde_json::Value;
 use sha2::{Digest, Sha256};
 
@@ -376,16 +381,209 @@ fn three_shards_merge_into_the_unsharded_manifest() {
     assert!(!root.join("parts/manifest.json").exists());
 }
 
+/// Adds `delta` to every channel of the top-left `n` pixels of an EXR.
+fn alter(path: &Path, n: usize, delta: f32) {
+    let mut film = Film::read_exr(path).unwrap();
+    for v in &mut film.rgb[..3 * n] {
+        *v += delta;
+    }
+    film.write_exr(path, &[]).unwrap();
+}
+
+/// The RMSE of two EXRs over every channel, written out here.
+fn rmse(a: &Path, b: &Path) -> f64 {
+    let (a, b) = (Film::read_exr(a).unwrap(), Film::read_exr(b).unwrap());
+    let sq: f64 = a
+        .rgb
+        .iter()
+        .zip(&b.rgb)
+        .map(|(x, y)| f64::from(x - y).powi(2))
+        .sum();
+    (sq / a.rgb.len() as f64).sqrt()
+}
+
+fn copy_tree(from: &Path, to: &Path) {
+    for (rel, bytes) in files(from) {
+        let p = to.join(rel);
+        std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+        std::fs::write(p, bytes).unwrap();
+    }
+}
+
 #[test]
-fn corpus_arguments_that_make_no_sense_exit_2() {
+fn folders_compare_with_junit_json_and_heatmaps() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    let all = write_corpus(root);
+    render(root, "ref", &[]);
+    copy_tree(&root.join("ref"), &root.join("img"));
+    std::fs::remove_file(root.join("img/manifest.json")).unwrap();
+    alter(&root.join("img/a/s02.exr"), 4, 0.25);
+    alter(&root.join("img/m/s26.exr"), 48, -0.01);
+    // A PNG beside an EXR: the EXR is compared.
+    std::fs::write(root.join("img/top.png"), b"not read").unwrap();
+    let compare = |extra: &[&str]| {
+        let mut args = vec!["compare", "ref", "img", "--fail-above", "rmse=0.001"];
+        args.extend(extra);
+        phongref_in(root, &args)
+    };
+    let out = compare(&["--junit", "report/junit.xml", "--heatmap-dir", "heat"]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let text = stdout(&out);
+    let (lines, table) = text.split_once("verdict   cases\n").expect("the table");
+    let failing: Vec<&str> = lines
+        .lines()
+        .filter(|l| l.starts_with("FAILURE "))
+        .map(|l| l.split_whitespace().nth(1).unwrap())
+        .collect();
+    assert_eq!(failing, ["a/s02", "m/s26"], "{text}");
+    assert_eq!(
+        lines.lines().filter(|l| l.starts_with("PASS ")).count(),
+        SCENES - 2
+    );
+    assert_eq!(
+        table,
+        "PASS      28\nWARNING   0\nFAILURE   2 (0 missing or unreadable)\ntotal     30\n"
+    );
+
+    // The JUnit file: 30 cases, the two failures with their metric lines
+    // and heatmaps.
+    let xml = std::fs::read_to_string(root.join("report/junit.xml")).unwrap();
+    let doc = roxmltree::Document::parse(&xml).expect("JUnit XML parses");
+    let suite = doc
+        .descendants()
+        .find(|n| n.has_tag_name("testsuite"))
+        .unwrap();
+    assert_eq!(suite.attribute("tests"), Some("30"));
+    assert_eq!(suite.attribute("failures"), Some("2"));
+    let cases: Vec<_> = suite
+        .children()
+        .filter(|n| n.has_tag_name("testcase"))
+        .collect();
+    let case_names: Vec<&str> = cases.iter().map(|c| c.attribute("name").unwrap()).collect();
+    let stems: Vec<&str> = all.iter().map(|n| n.rsplit_once('.').unwrap().0).collect();
+    assert_eq!(case_names, stems);
+    let failed: Vec<&str> = cases
+        .iter()
+        .filter(|c| c.children().any(|n| n.has_tag_name("failure")))
+        .map(|c| c.attribute("name").unwrap())
+        .collect();
+    assert_eq!(failed, ["a/s02", "m/s26"]);
+    for case in &cases {
+        let property = |name: &str| {
+            case.descendants()
+                .find(|n| n.has_tag_name("property") && n.attribute("name") == Some(name))
+                .and_then(|n| n.attribute("value"))
+                .unwrap_or_else(|| panic!("no property {name}"))
+                .to_string()
+        };
+        let heatmap = property("heatmap");
+        let stem = case.attribute("name").unwrap();
+        assert_eq!(heatmap, format!("heat/{stem}.png"));
+        let png = image::open(root.join(&heatmap)).expect("a heatmap PNG");
+        assert!(png.width() > 8, "the image and its scale bar");
+        assert_eq!(property("image"), format!("img/{stem}.exr"));
+        if let Some(failure) = case.children().find(|n| n.has_tag_name("failure")) {
+            let body = failure.text().unwrap_or_default();
+            assert!(
+                body.contains("RMS error = ") && body.contains("rmse"),
+                "{body}"
+            );
+        }
+    }
+
+    // --json: the single comparison's object per scene; the RMSE as
+    // computed here.
+    let json = json_object(&compare(&["--json"]));
+    assert_eq!(json.len(), SCENES);
+    for stem in ["a/s02", "m/s26"] {
+        let (r, i) = (format!("ref/{stem}.exr"), format!("img/{stem}.exr"));
+        let expected = rmse(&root.join(r), &root.join(i));
+        let got = json[stem]["rmse"].as_f64().unwrap();
+        assert!(
+            (got - expected).abs() <= 1e-9 * expected,
+            "{stem}: {got} vs {expected}"
+        );
+        assert_eq!(json[stem]["verdict"], "FAILURE");
+    }
+    assert_eq!(json["top"]["verdict"], "PASS");
+    assert_eq!(json["top"]["rmse"], 0.0);
+
+    // A missing and an unreadable image fail and name the file.
+    std::fs::remove_file(root.join("img/b/s10.exr")).unwrap();
+    std::fs::write(root.join("img/b/s11.exr"), b"garbage").unwrap();
+    let out = compare(&["--junit", "junit.xml"]);
+    assert_eq!(out.status.code(), Some(1));
+    let text = stdout(&out);
+    assert!(
+        text.contains("FAILURE  b/s10  missing image: img/b/s10.exr (or .png)"),
+        "{text}"
+    );
+    assert!(
+        text.contains("FAILURE  b/s11  cannot read img/b/s11.exr"),
+        "{text}"
+    );
+    assert!(
+        text.contains("FAILURE   4 (2 missing or unreadable)\n"),
+        "{text}"
+    );
+    let xml = std::fs::read_to_string(root.join("junit.xml")).unwrap();
+    let doc = roxmltree::Document::parse(&xml).unwrap();
+    let message = |name: &str| {
+        doc.descendants()
+            .find(|n| n.has_tag_name("testcase") && n.attribute("name") == Some(name))
+            .and_then(|c| c.children().find(|n| n.has_tag_name("failure")))
+            .and_then(|f| f.attribute("message"))
+            .map(str::to_string)
+    };
+    assert_eq!(
+        message("b/s10").as_deref(),
+        Some("missing image: img/b/s10.exr (or .png)")
+    );
+    assert!(message("b/s11").unwrap().contains("img/b/s11.exr"));
+    assert_eq!(message("a/s00"), None);
+
+    // The same folder against itself: every case passes, exit 0.
+    let same = phongref_in(root, &["compare", "ref", "ref", "--fail-above", "rmse=0"]);
+    assert_eq!(same.status.code(), Some(0), "{}", stdout(&same));
+}
+
+#[test]
+fn folder_arguments_that_make_no_sense_exit_2() {
     let dir = tempfile::tempdir().unwrap();
     let root = dir.path();
     write_corpus(root);
+    render(root, "ref", &[]);
     let refused = |args: &[&str], why: &str| {
         let out = phongref_in(root, args);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {}", stderr(&out));
         assert!(stderr(&out).contains(why), "{args:?}: {}", stderr(&out));
     };
+    refused(
+        &["compare", "ref", "ref/top.exr"],
+        "is a folder but ref/top.exr is not",
+    );
+    refused(
+        &["compare", "ref", "ref", "--heatmap", "h.png"],
+        "--heatmap-dir",
+    );
+    refused(
+        &["compare", "ref/top.exr", "ref/top.exr", "--junit", "j.xml"],
+        "two folders",
+    );
+    refused(
+        &["compare", "ref", "ref", "--mask", "ref/top.exr"],
+        "a mask image fits one size",
+    );
+    refused(&["compare", "corpus/a", "corpus/b"], "no image");
+    refused(
+        &["compare", "ref", "ref", "--junit", "ref/top.exr"],
+        "ref/top.exr: the output would overwrite the input ref/top.exr",
+    );
+    refused(
+        &["compare", "ref", "ref", "--heatmap-dir", "ref"],
+        "among the images",
+    );
     refused(
         &["render", "corpus/top.toml", "corpus/a"],
         "needs --out-dir",

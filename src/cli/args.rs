@@ -66,10 +66,18 @@ pub struct ReportArgs {
 /// `phongref compare`.
 #[derive(Args)]
 pub struct CompareArgs {
-    /// The reference image (.exr, or .png read as value/255).
+    /// The reference image (.exr, or .png read as value/255), or a folder
+    /// of them.
     pub reference: PathBuf,
-    /// The image to judge, the same size.
+    /// The image to judge, the same size; or, for a reference folder, the
+    /// folder of images of the same relative names.
     pub image: PathBuf,
+    /// Folders: write the results as JUnit XML (a test case per image).
+    #[arg(long, value_name = "FILE")]
+    pub junit: Option<PathBuf>,
+    /// Folders: write a heatmap per image, DIR/<name>.png.
+    #[arg(long, value_name = "DIR", conflicts_with = "heatmap")]
+    pub heatmap_dir: Option<PathBuf>,
     /// Decode PNG inputs with the sRGB curve (EXRs are always linear).
     #[arg(long)]
     pub srgb: bool,

@@ -1,18 +1,25 @@
 //! `phongref compare`: an image against a reference, idiff's way.
 
-use std::path::Path;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use phongref::corpus::compare_dir::{self, Case, DirOptions, Pair};
+use phongref::corpus::junit;
 use phongref::film::Film;
 use phongref::oracle;
 use phongref::{Error, Result};
 
 use super::args::CompareArgs;
 use super::output;
+use super::progress::SceneProgress;
 
 /// Compares, writes the heatmap if asked, prints the report or JSON; exit 1
 /// on FAILURE.
 pub fn run(a: CompareArgs) -> Result<ExitCode> {
+    if let Some(code) = folders(&a)? {
+        return Ok(code);
+    }
     if let Some(h) = &a.heatmap {
         phongref::film::check_output(h)?;
     }
@@ -22,7 +29,7 @@ pub fn run(a: CompareArgs) -> Result<ExitCode> {
     let reference = oracle::read_image(&a.reference, a.srgb)?;
     let image = oracle::read_image(&a.image, a.srgb)?;
     oracle::check_same_size(&reference, &name(&a.reference), &image, &name(&a.image))?;
-    let options = options(&a, &reference)?;
+    let options = options(&a, Some(&reference))?;
     let metrics = oracle::compare(&reference, &image, &options)?;
     if let Some(h) = &a.heatmap {
         oracle::write_heatmap(h, &reference, &image, &options.mask, a.heatmap_max)?;
@@ -60,7 +67,9 @@ fn idiff_thresholds(a: &CompareArgs) -> Option<oracle::IdiffThresholds> {
     })
 }
 
-fn options(a: &CompareArgs, reference: &Film) -> Result<oracle::Options> {
+/// The comparison options the flags ask for; a mask image needs the
+/// `reference` it must match (there is none for folders).
+fn options(a: &CompareArgs, reference: Option<&Film>) -> Result<oracle::Options> {
     let mut limits = Vec::new();
     for spec in &a.fail_above {
         limits.push(limit(spec, false)?);
@@ -81,6 +90,12 @@ fn options(a: &CompareArgs, reference: &Film) -> Result<oracle::Options> {
         }
         Some(p) => {
             let p = Path::new(p);
+            let reference = reference.ok_or_else(|| {
+                Error::Usage(format!(
+                    "--mask {}: a mask image fits one size; folders take --mask or --mask interior[=N]",
+                    p.display()
+                ))
+            })?;
             let mask = oracle::read_image(p, false)?;
             oracle::check_same_size(reference, &name(&a.reference), &mask, &name(p))?;
             oracle::Mask::Image(mask)
@@ -94,6 +109,129 @@ fn options(a: &CompareArgs, reference: &Film) -> Result<oracle::Options> {
         },
         flip_ppd: a.flip_ppd,
     })
+}
+
+/// With two folders, compares them and returns the exit code; with two
+/// files, refuses the folder-only flags and returns `None`.
+fn folders(a: &CompareArgs) -> Result<Option<ExitCode>> {
+    match (a.reference.is_dir(), a.image.is_dir()) {
+        (true, true) => compare_folders(a).map(Some),
+        (false, false) => {
+            let flag = [
+                ("--junit", a.junit.is_some()),
+                ("--heatmap-dir", a.heatmap_dir.is_some()),
+            ]
+            .into_iter()
+            .find(|(_, given)| *given);
+            match flag {
+                Some((flag, _)) => Err(Error::Usage(format!(
+                    "{flag} is for comparing two folders; for two images use --json or --heatmap"
+                ))),
+                None => Ok(None),
+            }
+        }
+        _ => {
+            let (dir, file) = if a.reference.is_dir() {
+                (&a.reference, &a.image)
+            } else {
+                (&a.image, &a.reference)
+            };
+            Err(Error::Usage(format!(
+                "{} is a folder but {} is not: compare two images or two folders",
+                dir.display(),
+                file.display()
+            )))
+        }
+    }
+}
+
+/// Every image of the image folder against its reference: a line each and
+/// the summary table (or one JSON object), the JUnit file and heatmaps if
+/// asked; exit 1 if any fails.
+fn compare_folders(a: &CompareArgs) -> Result<ExitCode> {
+    if a.heatmap.is_some() {
+        return Err(Error::Usage(
+            "--heatmap is for two images; folders take --heatmap-dir DIR".into(),
+        ));
+    }
+    if let Some(v) = a.heatmap_max.filter(|v| !(v.is_finite() && *v > 0.0)) {
+        return Err(Error::Usage(format!("--heatmap-max must be > 0, not {v}")));
+    }
+    check_heatmap_dir(a)?;
+    let exclude: Vec<_> = a.heatmap_dir.iter().cloned().collect();
+    let pairs = compare_dir::pairs(&a.reference, &a.image, &exclude)?;
+    let o = DirOptions {
+        compare: options(a, None)?,
+        srgb: a.srgb,
+        heatmap_dir: a.heatmap_dir.clone(),
+        heatmap_max: a.heatmap_max,
+    };
+    check_folder_outputs(a, &pairs)?;
+    let mut progress = SceneProgress::new(pairs.len(), a.json);
+    let mut cases = Vec::with_capacity(pairs.len());
+    for pair in &pairs {
+        progress.start(&pair.name);
+        let case = compare_dir::compare_pair(pair, &a.reference, &a.image, &o);
+        progress.done(&case.name, &case.verdict().to_string(), case.failed());
+        if !a.json {
+            progress.suspend(|| output::emit(&format!("{}\n", case.line())))?;
+        }
+        cases.push(case);
+    }
+    progress.finish();
+    if let Some(path) = &a.junit {
+        junit::write_junit(path, &cases)?;
+    }
+    if a.json {
+        output::emit(&format!("{}\n", compare_dir::json(&cases)))?;
+    } else {
+        output::emit(&compare_dir::summary(&cases))?;
+    }
+    Ok(if cases.iter().any(Case::failed) {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+/// Refuses a heatmap folder that is one of the compared folders (a
+/// heatmap folder is not searched for images).
+fn check_heatmap_dir(a: &CompareArgs) -> Result<()> {
+    let canonical = |p: &Path| p.canonicalize().ok();
+    let Some(dir) = a.heatmap_dir.as_deref().filter(|d| canonical(d).is_some()) else {
+        return Ok(());
+    };
+    for folder in [&a.reference, &a.image] {
+        if canonical(dir) == canonical(folder) {
+            return Err(Error::Usage(format!(
+                "--heatmap-dir {}: the heatmaps would go among the images compared",
+                dir.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Refuses a JUnit file or heatmap that would overwrite one of the images.
+fn check_folder_outputs(a: &CompareArgs, pairs: &[Pair]) -> Result<()> {
+    let canonical = |p: &Path| p.canonicalize().ok();
+    let mut outputs: Vec<PathBuf> = a.junit.iter().cloned().collect();
+    if let Some(dir) = &a.heatmap_dir {
+        outputs.extend(pairs.iter().map(|p| dir.join(format!("{}.png", p.name))));
+    }
+    // One look-up per file: a corpus has thousands.
+    let inputs: HashMap<PathBuf, &Path> = pairs
+        .iter()
+        .flat_map(|p| p.reference.iter().chain(p.image.iter()))
+        .filter_map(|p| Some((canonical(p)?, p.as_path())))
+        .collect();
+    for out in &outputs {
+        phongref::film::check_output(out)?;
+        if let Some(input) = canonical(out).and_then(|c| inputs.get(&c)) {
+            output::not_an_input(out, [*input])?;
+        }
+    }
+    Ok(())
 }
 
 /// `--fail-above SPEC` or `--fail-below SPEC`; an error names the flag and,

@@ -9,10 +9,14 @@
 //! - [`render`]: the corpus render ([`Job`]) and its incremental rule;
 //! - [`manifest`]: the manifest's schema, and [`merge`] of shards;
 //! - [`shard`]: `--shard K/N`;
-//! - [`identity`]: the build identity a manifest records.
+//! - [`identity`]: the build identity a manifest records;
+//! - [`compare_dir`]: folder against folder;
+//! - [`junit`]: the JUnit XML of a folder comparison.
 
+pub mod compare_dir;
 pub mod discover;
 pub mod identity;
+pub mod junit;
 pub mod manifest;
 pub mod render;
 pub mod shard;
