@@ -112,7 +112,12 @@ impl Film {
             .to_buffered(&mut bytes)
             .map_err(|e| crate::Error::Internal(format!("cannot encode the EXR: {e}")))?;
         let mut bytes = bytes.into_inner();
-        sort_header_attributes(&mut bytes)?;
+        // The exr crate writes text attributes in hash-map order, which
+        // differs from run to run; sorted, one image always writes the same
+        // bytes (a corpus's shards and its whole render agree byte for byte).
+        sorted_exr_attributes(&mut bytes).ok_or_else(|| {
+            crate::Error::Internal("the EXR encoder wrote a header phongref cannot read".into())
+        })?;
         write_atomic(path, |file| file.write_all(&bytes))
     }
 
@@ -275,6 +280,47 @@ impl Repairs {
     }
 }
 
+/// Sorts the attributes of the EXR header at the start of `bytes` by name,
+/// in place; `None` (and `bytes` untouched) for a multi-part file or a
+/// header that does not end within `bytes`.
+fn sorted_exr_attributes(bytes: &mut [u8]) -> Option<()> {
+    const MAGIC: [u8; 4] = [0x76, 0x2f, 0x31, 0x01];
+    const MULTIPART: u8 = 0x10; // bit 12 of the version field
+    if bytes.get(..4)? != MAGIC || bytes.get(5)? & MULTIPART != 0 {
+        return None;
+    }
+    let zero_after = |at: usize| {
+        bytes
+            .get(at..)?
+            .iter()
+            .position(|&b| b == 0)
+            .map(|p| at + p)
+    };
+    let (start, mut at) = (8, 8);
+    let mut records = Vec::new();
+    loop {
+        let name_end = zero_after(at)?;
+        if name_end == at {
+            break;
+        }
+        let size_at = zero_after(name_end + 1)? + 1;
+        let size = i32::from_le_bytes(bytes.get(size_at..size_at + 4)?.try_into().ok()?);
+        let end = size_at + 4 + usize::try_from(size).ok()?;
+        if end > bytes.len() {
+            return None;
+        }
+        records.push((bytes[at..name_end].to_vec(), at..end));
+        at = end;
+    }
+    records.sort_by(|a, b| a.0.cmp(&b.0));
+    let sorted: Vec<u8> = records
+        .iter()
+        .flat_map(|(_, r)| bytes[r.clone()].to_vec())
+        .collect();
+    bytes[start..at].copy_from_slice(&sorted);
+    Some(())
+}
+
 /// Writes `values` into every `stride`-th element of `dst` from `first`.
 fn fill(dst: &mut [f32], first: usize, stride: usize, values: impl Iterator<Item = f32>) {
     for (d, v) in dst.iter_mut().skip(first).step_by(stride).zip(values) {
@@ -330,42 +376,6 @@ pub fn check_output(path: &Path) -> Result<()> {
 /// Writes through `write` to a temporary file next to `path`, then renames it
 /// over `path`. On any error the temporary file is removed and `path` is
 /// untouched.
-/// Puts the attributes of a single-part EXR header in name order.
-///
-/// The exr crate writes custom attributes in hash-map order, which changes
-/// from run to run, so the same image would not give the same bytes.
-/// Permuting whole attributes keeps the header's length, so the offset
-/// table and pixel data after it stay valid.
-fn sort_header_attributes(bytes: &mut [u8]) -> Result<()> {
-    let malformed =
-        || Error::Internal("the EXR encoder wrote a header phongref cannot read".into());
-    let cstr_end = |from: usize| bytes[from..].iter().position(|&b| b == 0).map(|n| from + n);
-    let start = 8; // magic number and version field
-    let mut attributes: Vec<(usize, usize, usize)> = Vec::new(); // start, name end, end
-    let mut pos = start;
-    while *bytes.get(pos).ok_or_else(malformed)? != 0 {
-        let name_end = cstr_end(pos).ok_or_else(malformed)?;
-        let type_end = cstr_end(name_end + 1).ok_or_else(malformed)?;
-        let size = bytes
-            .get(type_end + 1..type_end + 5)
-            .ok_or_else(malformed)?;
-        let size = u32::from_le_bytes(size.try_into().map_err(|_| malformed())?) as usize;
-        let end = type_end + 5 + size;
-        if end > bytes.len() {
-            return Err(malformed());
-        }
-        attributes.push((pos, name_end, end));
-        pos = end;
-    }
-    attributes.sort_by(|a, b| bytes[a.0..a.1].cmp(&bytes[b.0..b.1]));
-    let sorted: Vec<u8> = attributes
-        .iter()
-        .flat_map(|&(from, _, to)| bytes[from..to].iter().copied())
-        .collect();
-    bytes[start..pos].copy_from_slice(&sorted);
-    Ok(())
-}
-
 pub(crate) fn write_atomic(
     path: &Path,
     write: impl FnOnce(&mut std::io::BufWriter<&mut std::fs::File>) -> std::io::Result<()>,
@@ -394,4 +404,39 @@ pub(crate) fn write_atomic(
     }
     tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_exr_is_the_same_bytes_every_time_it_is_written() {
+        let mut film = Film::new(3, 2);
+        film.set(1, 1, [0.25, 0.5, 2.0], 1.0);
+        let attributes: Vec<(String, String)> = (0..6)
+            .map(|i| (format!("phongref:key{}", 5 - i), format!("value {i}")))
+            .collect();
+        let d = tempfile::tempdir().unwrap();
+        let first = d.path().join("first.exr");
+        film.write_exr(&first, &attributes).unwrap();
+        // Six attributes in hash-map order would come out in one of 720
+        // orders; every write must give the first one's bytes.
+        for k in 0..8 {
+            let again = d.path().join(format!("{k}.exr"));
+            film.write_exr(&again, &attributes).unwrap();
+            assert_eq!(
+                std::fs::read(&again).unwrap(),
+                std::fs::read(&first).unwrap()
+            );
+        }
+        assert_eq!(Film::read_exr(&first).unwrap().rgb, film.rgb);
+        let read = Film::read_exr_attributes(&first).unwrap();
+        for (k, v) in &attributes {
+            assert_eq!(read.get(k), Some(v));
+        }
+        let mut not_exr = *b"not an EXR header";
+        assert_eq!(sorted_exr_attributes(&mut not_exr), None);
+        assert_eq!(&not_exr, b"not an EXR header");
+    }
 }
