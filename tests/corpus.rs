@@ -594,6 +594,17 @@ fn folder_arguments_that_make_no_sense_exit_2() {
     );
     refused(&["render", "corpus", "--pngs"], "--out-dir");
     refused(
+        &["render", "corpus/meshes", "--out-dir", "o"],
+        "no scene (*.toml, *.json) in corpus/meshes",
+    );
+    std::fs::create_dir_all(root.join("o")).unwrap();
+    std::fs::write(root.join("o/manifest.json"), "{\n  \"scenes\": 3\n}").unwrap();
+    refused(
+        &["render", "corpus", "--out-dir", "o"],
+        "o/manifest.json:2: not a phongref manifest",
+    );
+    std::fs::remove_dir_all(root.join("o")).unwrap();
+    refused(
         &["render", "corpus", "--out-dir", "o", "-o", "x.exr"],
         "cannot be used with",
     );

@@ -195,6 +195,16 @@ mod tests {
         assert_eq!(both.len(), 2);
         let err = check_stems(&both).unwrap_err().to_string();
         assert!(err.contains("would write the same outputs (s.*)"), "{err}");
+        #[cfg(unix)]
+        {
+            use std::os::unix::ffi::OsStrExt;
+            let latin1 = std::ffi::OsStr::from_bytes(b"caf\xe9.toml");
+            std::fs::write(d.path().join("x").join(latin1), "").unwrap();
+            let e = discover(&[d.path().join("x")], &["toml"], &[])
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("a corpus file's name must be UTF-8"), "{e}");
+        }
         let missing = discover(&[d.path().join("nope")], &["toml"], &[]).unwrap_err();
         assert!(matches!(missing, Error::Io { .. }), "{missing}");
     }
