@@ -379,6 +379,17 @@ fn three_shards_merge_into_the_unsharded_manifest() {
         stderr(&twice)
     );
     assert!(!root.join("parts/manifest.json").exists());
+    // Merged away from the shards' outputs: merged, with a warning.
+    let mut args = vec!["manifest", "merge"];
+    args.extend(shards);
+    args.extend(["-o", "elsewhere/manifest.json"]);
+    let away = phongref_in(root, &args);
+    assert!(away.status.success(), "{}", stderr(&away));
+    assert!(
+        stderr(&away).contains("60 of the 60 outputs the manifest names are not in elsewhere"),
+        "{}",
+        stderr(&away)
+    );
 }
 
 /// Adds `delta` to every channel of the top-left `n` pixels of an EXR.
