@@ -379,6 +379,17 @@ fn three_shards_merge_into_the_unsharded_manifest() {
         stderr(&twice)
     );
     assert!(!root.join("parts/manifest.json").exists());
+    // Merged away from the shards' outputs: merged, with a warning.
+    let mut args = vec!["manifest", "merge"];
+    args.extend(shards);
+    args.extend(["-o", "elsewhere/manifest.json"]);
+    let away = phongref_in(root, &args);
+    assert!(away.status.success(), "{}", stderr(&away));
+    assert!(
+        stderr(&away).contains("60 of the 60 outputs the manifest names are not in elsewhere"),
+        "{}",
+        stderr(&away)
+    );
 }
 
 /// Adds `delta` to every channel of the top-left `n` pixels of an EXR.
@@ -593,6 +604,17 @@ fn folder_arguments_that_make_no_sense_exit_2() {
         "K must be below N",
     );
     refused(&["render", "corpus", "--pngs"], "--out-dir");
+    refused(
+        &["render", "corpus/meshes", "--out-dir", "o"],
+        "no scene (*.toml, *.json) in corpus/meshes",
+    );
+    std::fs::create_dir_all(root.join("o")).unwrap();
+    std::fs::write(root.join("o/manifest.json"), "{\n  \"scenes\": 3\n}").unwrap();
+    refused(
+        &["render", "corpus", "--out-dir", "o"],
+        "o/manifest.json:2: not a phongref manifest",
+    );
+    std::fs::remove_dir_all(root.join("o")).unwrap();
     refused(
         &["render", "corpus", "--out-dir", "o", "-o", "x.exr"],
         "cannot be used with",
