@@ -5,7 +5,7 @@
 //! | `Input` (a scene, mesh or image that cannot be used) | `SceneError` from the scene loaders, `InputError` elsewhere; both `ValueError`s with `file`, `line`, `key` and `message` |
 //! | `Usage` (an argument out of its range) | `ValueError` |
 //! | `Io` | `OSError` (its errno subclass: `FileNotFoundError`, ...) with `filename` |
-//! | `Internal` | `RuntimeError` |
+//! | `Gpu`, `Internal` | `RuntimeError` |
 //!
 //! Under abi3 an exception class with fields cannot be a `#[pyclass]`, so
 //! the classes come from `create_exception!` and the location is set on
@@ -67,7 +67,9 @@ pub fn to_py(py: Python<'_>, e: phongref::Error, origin: Origin) -> PyErr {
             ref source,
         } => os_error(path, source),
         phongref::Error::Usage(message) => PyValueError::new_err(message),
-        phongref::Error::Internal(_) => PyRuntimeError::new_err(e.to_string()),
+        phongref::Error::Gpu(_) | phongref::Error::Internal(_) => {
+            PyRuntimeError::new_err(e.to_string())
+        }
     }
 }
 

@@ -4,7 +4,7 @@
 //!
 //! Thin over the library, as the command line is: every value comes from
 //! the same library function the command line calls (`export::scene_json`,
-//! `pipeline::render_json`, `oracle::json`), so the two cannot diverge.
+//! `pipeline::RenderSummary`, `oracle::json`), so the two cannot diverge.
 //! The API, typed, is `phongref.pyi`; docs/python.md describes it.
 
 #![deny(unsafe_code)]

@@ -101,7 +101,8 @@ fn ray_cast(request: Request, cancel: &Cancel) -> phongref::Result<Rendered> {
         Ok::<_, phongref::Error>((prepared, film, stats, start.elapsed().as_secs_f64()))
     })?;
     let (prepared, film, stats, render_s) = rendered?;
-    let summary = phongref::pipeline::render_json(&prepared, &stats, render_s, threads);
+    let summary =
+        phongref::pipeline::RenderSummary::new(&prepared, &stats, render_s, threads).json();
     Ok(Rendered { film, summary })
 }
 
