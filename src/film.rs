@@ -325,6 +325,42 @@ pub fn check_output(path: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Refuses an output that is one of `inputs`: the same file by device and
+/// inode, so a symbolic link or a hard link to an input is refused as the
+/// input itself is (names are not compared: `a/../b` and `b` are one file,
+/// and two names of one inode are too). An output that does not exist yet
+/// is no input. Every command that writes files calls this before it
+/// writes, with everything it reads.
+pub fn not_an_input<'a>(output: &Path, inputs: impl IntoIterator<Item = &'a Path>) -> Result<()> {
+    for input in inputs {
+        if same_file(output, input) {
+            return Err(Error::Usage(format!(
+                "{}: the output would overwrite the input {}",
+                output.display(),
+                input.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// True if `a` and `b` both exist and are one file (links followed).
+fn same_file(a: &Path, b: &Path) -> bool {
+    let (Ok(x), Ok(y)) = (std::fs::metadata(a), std::fs::metadata(b)) else {
+        return false;
+    };
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        x.dev() == y.dev() && x.ino() == y.ino()
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = (x, y);
+        matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
+    }
+}
+
 /// Writes through `write` to a temporary file next to `path`, then renames it
 /// over `path`. On any error the temporary file is removed and `path` is
 /// untouched.

@@ -15,6 +15,9 @@ use super::output;
 pub fn run(a: CompareArgs) -> Result<ExitCode> {
     if let Some(h) = &a.heatmap {
         phongref::film::check_output(h)?;
+        let mask = a.mask.as_deref().map(Path::new);
+        let inputs = [Some(a.reference.as_path()), Some(a.image.as_path()), mask];
+        output::not_an_input(h, inputs.into_iter().flatten())?;
     }
     if let Some(v) = a.heatmap_max.filter(|v| !(v.is_finite() && *v > 0.0)) {
         return Err(Error::Usage(format!("--heatmap-max must be > 0, not {v}")));

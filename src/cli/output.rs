@@ -1,5 +1,6 @@
-//! Where a command's output goes: the default image paths, the rule that an
-//! output never overwrites an input, stdout that tolerates a closed pipe,
+//! Where a command's output goes: the default image paths (checked by the
+//! library's rule that an output never overwrites an input,
+//! `phongref::film::not_an_input`), stdout that tolerates a closed pipe,
 //! and the progress bar on stderr.
 
 use std::path::{Path, PathBuf};
@@ -11,6 +12,8 @@ use phongref::film::Repairs;
 use phongref::{Error, Result};
 
 use super::args::OutputArgs;
+
+pub use phongref::film::not_an_input;
 
 /// Where the EXR and PNG go: `-o`/`--png`, or `out/<scene><suffix>.{exr,png}`.
 pub fn image_paths(
@@ -40,27 +43,6 @@ pub fn image_paths(
         not_an_input(p, std::iter::once(scene))?;
     }
     Ok((exr, png))
-}
-
-/// Refuses an output path that names one of the inputs.
-pub fn not_an_input<'a>(output: &Path, inputs: impl IntoIterator<Item = &'a Path>) -> Result<()> {
-    for input in inputs {
-        if same_file(output, input) {
-            return Err(Error::Usage(format!(
-                "{}: the output would overwrite the input {}",
-                output.display(),
-                input.display()
-            )));
-        }
-    }
-    Ok(())
-}
-
-fn same_file(a: &Path, b: &Path) -> bool {
-    match (a.canonicalize(), b.canonicalize()) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => false,
-    }
 }
 
 /// Prints a plan: on stdout, or on stderr when stdout carries JSON.

@@ -361,17 +361,21 @@ struct Files {
 }
 
 impl Files {
-    fn path(&mut self, rel: &str) -> PathBuf {
+    /// The path of `rel` in the folder, remembered; refused if it is one
+    /// of the scene's inputs (the scene file or a mesh).
+    fn path(&mut self, rel: &str) -> Result<PathBuf> {
+        let path = self.dir.join(rel);
+        crate::film::not_an_input(&path, self.scene.input_files())?;
         self.written.push(rel.to_string());
-        self.dir.join(rel)
+        Ok(path)
     }
     fn png(&mut self, rel: &str, film: &Film) -> Result<String> {
-        film.write_png(&self.path(rel), false)?;
+        film.write_png(&self.path(rel)?, false)?;
         Ok(rel.to_string())
     }
     fn exr(&mut self, rel: &str, film: &Film, options: &str) -> Result<String> {
         let attributes = exr_attributes(&self.scene, options);
-        film.write_exr(&self.path(rel), &attributes)?;
+        film.write_exr(&self.path(rel)?, &attributes)?;
         Ok(rel.to_string())
     }
     fn heatmap(
@@ -381,11 +385,11 @@ impl Files {
         image: &Film,
         max: Option<f64>,
     ) -> Result<String> {
-        oracle::write_heatmap(&self.path(rel), reference, image, &Mask::All, max)?;
+        oracle::write_heatmap(&self.path(rel)?, reference, image, &Mask::All, max)?;
         Ok(rel.to_string())
     }
     fn text(&mut self, rel: &str, text: &str) -> Result<()> {
-        let path = self.path(rel);
+        let path = self.path(rel)?;
         crate::film::write_atomic(&path, |f| {
             use std::io::Write;
             f.write_all(text.as_bytes())

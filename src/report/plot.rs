@@ -313,7 +313,7 @@ fn png(c: &Chart) -> Result<image::RgbImage> {
 fn write_chart(files: &mut Files, stem: &str, c: &Chart) -> Result<()> {
     files.text(&format!("{stem}.svg"), &svg(c)?)?;
     let img = png(c)?;
-    let path = files.path(&format!("{stem}.png"));
+    let path = files.path(&format!("{stem}.png"))?;
     crate::film::write_atomic(&path, |f| {
         img.write_to(f, image::ImageFormat::Png)
             .map_err(|e| std::io::Error::other(e.to_string()))
