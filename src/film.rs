@@ -126,10 +126,40 @@ impl Film {
         })
     }
 
+    /// The size of an EXR's first layer (the one phongref reads), from its
+    /// header alone; refused when any layer (all are decoded) declares
+    /// more than [`crate::scene::MAX_PIXELS`].
+    pub fn exr_size(path: &Path) -> Result<(u32, u32)> {
+        let meta = exr::meta::MetaData::read_from_file(path, false)
+            .map_err(|e| Error::in_file(path, format!("cannot read the EXR: {e}")))?;
+        let mut first = None;
+        for header in &meta.headers {
+            let size = header.layer_size;
+            let wh = checked_size(path, size.width() as u64, size.height() as u64)?;
+            first.get_or_insert(wh);
+        }
+        first.ok_or_else(|| Error::in_file(path, "the EXR has no layers"))
+    }
+
+    /// The size a PNG (or another format the reader knows) declares, from
+    /// its header alone; refused beyond [`crate::scene::MAX_PIXELS`].
+    pub fn png_size(path: &Path) -> Result<(u32, u32)> {
+        let mut reader = image::ImageReader::open(path).map_err(|e| Error::io(path, e))?;
+        // The header alone; the decoder's own limits apply to the decode.
+        reader.no_limits();
+        let (w, h) = reader
+            .into_dimensions()
+            .map_err(|e| Error::in_file(path, format!("cannot read the image: {e}")))?;
+        checked_size(path, w.into(), h.into())
+    }
+
     /// Reads an EXR written by phongref or any tool: R, G, B (missing ones
-    /// read 0) and A (missing reads 1).
+    /// read 0) and A (missing reads 1). Its declared size is checked first
+    /// ([`Film::exr_size`]), so a huge one is refused before any pixel is
+    /// allocated.
     pub fn read_exr(path: &Path) -> Result<Film> {
         use exr::prelude::*;
+        Film::exr_size(path)?;
         let image = read_all_flat_layers_from_file(path)
             .map_err(|e| crate::error::Error::in_file(path, format!("cannot read the EXR: {e}")))?;
         let layer = image
@@ -186,9 +216,11 @@ impl Film {
         Ok(out)
     }
 
-    /// Reads a PNG (any bit depth, alpha ignored) as value / max, decoding
-    /// the sRGB curve when `srgb`. Coverage reads 1.
+    /// Reads a PNG (any bit depth, grey or colour, alpha ignored) as
+    /// value / max, decoding the sRGB curve when `srgb`. Coverage reads 1.
+    /// Its declared size is checked first ([`Film::png_size`]).
     pub fn read_png(path: &Path, srgb: bool) -> Result<Film> {
+        Film::png_size(path)?;
         let img = image::open(path)
             .map_err(|e| Error::in_file(path, format!("cannot read the image: {e}")))?;
         let rgb = img.to_rgb32f();
@@ -271,6 +303,22 @@ impl Repairs {
             if self.nan_values == 1 { "" } else { "s" }
         ))
     }
+}
+
+/// `(w, h)` if an image of that size may be read: at least one pixel, at
+/// most [`crate::scene::MAX_PIXELS`].
+fn checked_size(path: &Path, w: u64, h: u64) -> Result<(u32, u32)> {
+    let max = crate::scene::MAX_PIXELS;
+    if w == 0 || h == 0 {
+        return Err(Error::in_file(path, "the image has no pixels"));
+    }
+    if w.saturating_mul(h) > max {
+        return Err(Error::in_file(
+            path,
+            format!("the image declares {w} x {h} pixels, more than the {max} phongref reads"),
+        ));
+    }
+    Ok((w as u32, h as u32))
 }
 
 /// Writes `values` into every `stride`-th element of `dst` from `first`.

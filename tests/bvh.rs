@@ -134,7 +134,7 @@ fn a_missing_mesh_is_a_clear_error_with_exit_code_2() {
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("no such mesh file"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("No such file or directory"));
 }
 
 #[test]

@@ -1,4 +1,4 @@
-//! What both fuzz targets share: a scratch folder and the render check.
+//! What the fuzz targets share: a scratch folder and the render check.
 
 use std::path::PathBuf;
 

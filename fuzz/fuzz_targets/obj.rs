@@ -1,6 +1,7 @@
 //! OBJ (and MTL) text through the line scan, tobj, material checks,
-//! geometry, BVH and a tiny render of the mesh: no panic, every error names
-//! the OBJ, every pixel finite.
+//! geometry, BVH and a tiny render of the mesh, and through bvh-bench's
+//! loader (the same, plus its coordinate bound): no panic, every error
+//! names the OBJ, every pixel finite.
 //!
 //! The input is `OBJ [0xFF MTL]`: the part after the first 0xFF byte (never
 //! valid UTF-8, so never part of a text file) is written as `m.mtl`, and
@@ -122,6 +123,15 @@ fuzz_target!(|data: &[u8]| {
         None => {
             let _ = std::fs::remove_file(&mtl_path);
         }
+    }
+    // bvh-bench's loader is the scene's: a mesh, checked, or an error.
+    match phongref::bvhbench::Mesh::load_obj(&obj_path) {
+        Ok(mesh) => {
+            let n = mesh.positions.len() as u32;
+            assert!(!mesh.is_empty() && mesh.indices.iter().flatten().all(|&i| i < n));
+            assert!(mesh.positions.iter().flatten().all(|x| x.abs() <= 1e15));
+        }
+        Err(e) => common::check_error(&e),
     }
     let scene_file = dir.join("s.toml");
     let generic = scene_text(DVec3::new(0.0, 0.0, 5.0), DVec3::ZERO, 1.0);

@@ -10,7 +10,7 @@ use std::path::Path;
 use glam::Vec3;
 
 use super::Lcg;
-use crate::error::{Error, Result};
+use crate::error::Result;
 
 /// A triangle mesh in single precision, as the benchmark traces it.
 #[derive(Clone, Debug, Default)]
@@ -22,41 +22,11 @@ pub struct Mesh {
 }
 
 impl Mesh {
-    /// Loads an OBJ, fan-triangulating its polygons (all objects merged).
+    /// Loads an OBJ through the scene loader's checks (`scene::load_mesh`:
+    /// what `render` refuses in a mesh, this refuses too), its polygons fan-triangulated and its objects merged,
+    /// rounded to f32.
     pub fn load_obj(path: &Path) -> Result<Mesh> {
-        if !path.exists() {
-            return Err(Error::in_file(path, "no such mesh file"));
-        }
-        if !path.is_file() {
-            return Err(Error::in_file(path, "not a regular file"));
-        }
-        let options = tobj::LoadOptions {
-            triangulate: true,
-            single_index: true,
-            ignore_points: true,
-            ignore_lines: true,
-        };
-        let (models, _materials) = tobj::load_obj(path, &options)
-            .map_err(|e| Error::in_file(path, format!("cannot read OBJ: {e}")))?;
-        let mut mesh = Mesh::default();
-        for model in models {
-            let m = model.mesh;
-            let base = mesh.positions.len() as u32;
-            mesh.positions.extend(
-                m.positions
-                    .chunks_exact(3)
-                    .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32]),
-            );
-            mesh.indices.extend(
-                m.indices
-                    .chunks_exact(3)
-                    .map(|t| [t[0] + base, t[1] + base, t[2] + base]),
-            );
-        }
-        if mesh.indices.is_empty() {
-            return Err(Error::in_file(path, "the OBJ has no faces"));
-        }
-        Ok(mesh)
+        Ok(Mesh::from_trimesh(&crate::scene::load_mesh(path)?))
     }
 
     /// Builds a mesh from a renderer triangle mesh (rounded to f32).

@@ -129,14 +129,28 @@ pub fn check_same_size(a: &Film, a_name: &str, b: &Film, b_name: &str) -> Result
     )))
 }
 
+fn is_exr(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("exr"))
+}
+
+/// The width and height an image file declares, from its header alone (no
+/// pixel is read), as [`read_image`] would read it; refused, naming the
+/// file, when it is not an image or declares more than
+/// [`crate::scene::MAX_PIXELS`] pixels.
+pub fn declared_size(path: &Path) -> Result<(u32, u32)> {
+    if is_exr(path) {
+        Film::exr_size(path)
+    } else {
+        Film::png_size(path)
+    }
+}
+
 /// Reads an image for comparison: EXR by its extension (`.exr`, linear),
 /// anything else through the PNG reader as value / max, sRGB-decoded when
 /// `srgb`.
 pub fn read_image(path: &Path, srgb: bool) -> Result<Film> {
-    let is_exr = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
-    let film = if is_exr {
+    let film = if is_exr(path) {
         Film::read_exr(path)?
     } else {
         Film::read_png(path, srgb)?

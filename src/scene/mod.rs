@@ -22,7 +22,9 @@ use crate::light::Light;
 use crate::lighting::{Material, Model};
 use crate::real::V3;
 
+pub(crate) use obj::load_mesh;
 pub use obj::{area_weighted_normals, TriMesh, NO_MATERIAL};
+pub use validate::{MAX_COORDINATE, MAX_PIXELS};
 
 /// Where shadow rays of smooth-shaded triangles start.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]

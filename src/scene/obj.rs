@@ -209,6 +209,28 @@ pub(super) fn load(
     Ok(mesh)
 }
 
+/// An OBJ file's triangles alone, what `bvh-bench` traces: loaded by
+/// [`load`], so through every check a scene's mesh passes (a regular UTF-8
+/// file, the line scan of face indices, the MTL's lines, finite vertices,
+/// at least one face), and refused, as a scene refuses an object, when a
+/// vertex lies beyond the scene format's coordinate bound. The MTL's
+/// materials are checked and dropped.
+pub(crate) fn load_mesh(path: &Path) -> Result<TriMesh> {
+    let mesh = load(path, &mut Vec::new(), &mut Vec::new())?;
+    let limit = super::validate::MAX_COORDINATE;
+    let reach = mesh
+        .positions
+        .iter()
+        .fold(0.0f64, |m, p| m.max(p.abs().max_element()));
+    if reach > limit {
+        return Err(Error::in_file(
+            path,
+            format!("a vertex reaches {reach:.3e} from the origin; geometry must lie within +-{limit:e}"),
+        ));
+    }
+    Ok(mesh)
+}
+
 /// The OBJ with its polyline (`l`) statements blanked: lines are not
 /// surfaces, and tobj would turn one of three or more points into a face.
 fn without_lines(text: &str) -> String {
