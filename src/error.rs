@@ -54,6 +54,12 @@ pub enum Error {
     /// overwrite an input.
     #[error("{0}")]
     Usage(String),
+    /// The work would need more memory than the process may have (the
+    /// least of the system's available memory, the cgroup's and
+    /// `RLIMIT_AS`): refused before it allocates, the estimate in the
+    /// message ([`crate::budget`]).
+    #[error("{0}")]
+    Memory(String),
     /// Something failed that no input or argument explains: a thread pool,
     /// a plot or JSON encoding, a benchmark peer library.
     #[error("internal error: {0}")]

@@ -32,6 +32,7 @@
 
 pub mod accel;
 pub mod aov;
+pub mod budget;
 pub mod bvhbench;
 pub mod camera;
 pub mod error;

@@ -1,6 +1,7 @@
 //! The operating-system calls phongref makes, as safe functions: the signal
-//! dispositions the command line wants, and the huge-page advice the BVH
-//! gives for its arrays. Each is a no-op where the OS (anything but Linux
+//! dispositions the command line wants, the address-space limit the
+//! memory budget respects, and the huge-page advice the BVH gives for its
+//! arrays. Each is a no-op (or answers "unknown") where the OS (anything but Linux
 //! here) does not offer it.
 //!
 //! Promise: the only `unsafe` on the way to the OS (the C calls themselves);
@@ -54,4 +55,22 @@ pub(crate) fn advise_huge_pages<T>(region: &mut [MaybeUninit<T>]) {
     }
     #[cfg(not(target_os = "linux"))]
     let _ = (lo, hi);
+}
+
+/// The soft limit on this process's address space (`ulimit -v`,
+/// `RLIMIT_AS`) in bytes; `None` when there is none (or it is unknown).
+pub fn address_space_limit() -> Option<u64> {
+    #[cfg(target_os = "linux")]
+    {
+        let mut limit = libc::rlimit {
+            rlim_cur: 0,
+            rlim_max: 0,
+        };
+        // SAFETY: getrlimit writes one `rlimit` into the struct we own and
+        // passes by pointer; it touches nothing else.
+        let ok = unsafe { libc::getrlimit(libc::RLIMIT_AS, &mut limit) } == 0;
+        (ok && limit.rlim_cur != libc::RLIM_INFINITY).then_some(limit.rlim_cur)
+    }
+    #[cfg(not(target_os = "linux"))]
+    None
 }

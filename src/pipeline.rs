@@ -5,6 +5,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use crate::accel::Accel;
+use crate::budget;
 use crate::error::Result;
 use crate::film::Film;
 use crate::geometry::Geometry;
@@ -62,6 +63,19 @@ impl Prepared {
         progress: &(dyn Fn(u64) + Sync),
     ) -> (Film, RenderStats) {
         RayCaster::new(&self.scene, &self.geometry, &self.accel, options).render(progress)
+    }
+
+    /// [`Prepared::load`] for a render with `options` on the current
+    /// thread pool, refused with [`crate::Error::Memory`] before the geometry and
+    /// BVH are built if the render's estimated peak memory
+    /// ([`budget::Estimate::render`]) exceeds what the process may have.
+    pub fn load_for(path: &Path, tessellate: bool, options: &RenderOptions) -> Result<Prepared> {
+        let start = Instant::now();
+        let scene = Scene::load(path)?;
+        let threads = rayon::current_num_threads();
+        budget::Estimate::render(&scene, tessellate, options, threads).check()?;
+        let load_s = start.elapsed().as_secs_f64();
+        Ok(Self::from_scene(scene, tessellate, load_s))
     }
 }
 

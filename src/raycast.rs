@@ -172,7 +172,7 @@ type Ahead = Vec<Vec<[Option<bool>; PACKET]>>;
 /// so there packets cost more than they gain (measured: see
 /// docs/benchmarks.md, "Packets in the renderer"). The image is the same
 /// either way.
-const PACKET_TRIANGLES: usize = 256;
+pub(crate) const PACKET_TRIANGLES: usize = 256;
 
 /// Tile edge in pixels: small enough to balance two threads on a 64-pixel
 /// image, large enough that scheduling costs nothing.

@@ -194,7 +194,7 @@ fn file_of(e: &Error) -> Option<&Path> {
     match e {
         Error::Input { at, .. } => at.file.as_deref(),
         Error::Io { path, .. } => Some(path),
-        Error::Usage(_) | Error::Internal(_) => None,
+        _ => None,
     }
 }
 

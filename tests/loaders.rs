@@ -528,8 +528,9 @@ fn huge_declared_sizes_are_refused_from_the_header_under_a_memory_limit() {
     let exr = &seeds[5].bytes;
     std::fs::write(d.join("small.png"), png).unwrap();
     std::fs::write(d.join("small.exr"), exr).unwrap();
-    // More pixels than phongref reads: refused from the header, or by the
-    // decoders' own checks.
+    // More pixels than phongref reads (refused from the header, or by the
+    // decoders' own checks), and fewer that still cannot fit under the
+    // limit (refused by the estimate).
     let cases = [
         (
             "wide.png",
@@ -541,12 +542,14 @@ fn huge_declared_sizes_are_refused_from_the_header_under_a_memory_limit() {
             png_declaring(png, 3, 2_000_000_000),
             "small.png",
         ),
+        ("big.png", png_declaring(png, 16000, 16000), "small.png"),
         (
             "wide.exr",
             exr_declaring(exr, 1 << 30, 1 << 30),
             "small.exr",
         ),
         ("over.exr", exr_declaring(exr, 20000, 20000), "small.exr"),
+        ("big.exr", exr_declaring(exr, 16000, 16000), "small.exr"),
     ];
     for (name, bytes, other) in &cases {
         std::fs::write(d.join(name), bytes).unwrap();

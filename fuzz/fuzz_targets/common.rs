@@ -64,7 +64,7 @@ pub fn check_error(e: &phongref::Error) {
             at.file.clone()
         }
         phongref::Error::Io { path, .. } => Some(path.clone()),
-        phongref::Error::Usage(_) | phongref::Error::Internal(_) => None,
+        _ => None,
     };
     let file = file.unwrap_or_else(|| panic!("the error names no file: {msg}"));
     assert!(msg.contains(&*file.display().to_string()), "{msg}");

@@ -46,7 +46,7 @@ mod tests;
 
 pub(crate) use batch::{coherent, Hit32};
 pub(crate) use node::BuildParams;
-use node::{Node8, Tri4};
+pub(crate) use node::{Node8, Tri4};
 pub(crate) use prep::Prep;
 pub use prep::Ray32;
 

@@ -22,6 +22,11 @@ pub fn run(a: CompareArgs) -> Result<ExitCode> {
     if let Some(v) = a.heatmap_max.filter(|v| !(v.is_finite() && *v > 0.0)) {
         return Err(Error::Usage(format!("--heatmap-max must be > 0, not {v}")));
     }
+    let images = [
+        (a.reference.as_path(), oracle::declared_size(&a.reference)?),
+        (a.image.as_path(), oracle::declared_size(&a.image)?),
+    ];
+    phongref::budget::Estimate::compare(&images).check()?;
     let reference = oracle::read_image(&a.reference, a.srgb)?;
     let image = oracle::read_image(&a.image, a.srgb)?;
     oracle::check_same_size(&reference, &name(&a.reference), &image, &name(&a.image))?;

@@ -8,6 +8,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use phongref::budget::Estimate;
 use phongref::film::Repairs;
 use phongref::{Error, Result};
 
@@ -107,5 +108,31 @@ impl Progress {
     /// Removes the bar.
     pub fn finish(&self) {
         self.bar.finish_and_clear();
+    }
+}
+
+/// `memory: estimated ...; ... available` for `--explain`.
+pub fn explain_estimate(estimate: &Estimate, json: bool) {
+    let available = phongref::budget::available();
+    explain(
+        &format!(
+            "memory: estimated {} = {} bytes; {} available ({})\n",
+            estimate.describe(),
+            estimate.peak(),
+            phongref::budget::human(available.bytes),
+            available.limit
+        ),
+        json,
+    );
+}
+
+/// `memory: peak resident ...` for `--explain`, once the work is done.
+pub fn explain_peak(json: bool) {
+    if let Some(bytes) = phongref::budget::peak_resident() {
+        let human = phongref::budget::human(bytes);
+        explain(
+            &format!("memory: peak resident {human} = {bytes} bytes\n"),
+            json,
+        );
     }
 }

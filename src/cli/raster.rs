@@ -22,6 +22,8 @@ pub fn run(args: RasterArgs) -> Result<()> {
     let ((scene, timed, load_s), threads) = phongref::threads::with_threads(threads, || {
         let start = Instant::now();
         let scene = Scene::load(&args.scene)?;
+        let estimate = phongref::budget::Estimate::raster(&scene);
+        estimate.check()?;
         for out in std::iter::once(exr.as_path()).chain(png.as_deref()) {
             output::not_an_input(out, scene.input_files())?;
         }
@@ -29,6 +31,7 @@ pub fn run(args: RasterArgs) -> Result<()> {
         let rasterizer = Rasterizer::new(&scene, &geometry);
         if args.explain {
             output::explain(&rasterizer.plan().explain(), args.out.json);
+            output::explain_estimate(&estimate, args.out.json);
         }
         let load_s = start.elapsed().as_secs_f64();
         let progress = Progress::new(args.repeat as u64);
@@ -49,6 +52,9 @@ pub fn run(args: RasterArgs) -> Result<()> {
         timed.film.write_png(png, args.out.srgb)?;
     }
     output::warn_repairs(&timed.stats.repairs);
+    if args.explain {
+        output::explain_peak(args.out.json);
+    }
     if args.out.json {
         println!("{}", json(mode, &timed, load_s, threads));
     } else {

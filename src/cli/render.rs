@@ -3,6 +3,7 @@
 use std::time::Instant;
 
 use phongref::aov::AovSet;
+use phongref::budget::Estimate;
 use phongref::pipeline::{exr_attributes, Prepared};
 use phongref::raycast::{RenderOptions, RenderStats};
 use phongref::{Error, Result};
@@ -17,12 +18,18 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let threads = args::threads(args.out.threads)?;
     let ((prepared, film, stats, render_s), threads) =
         phongref::threads::with_threads(threads, || -> Result<_> {
-            let prepared = Prepared::load(&args.scene, args.tessellate)?;
+            let prepared = Prepared::load_for(&args.scene, args.tessellate, &options)?;
             for out in std::iter::once(&exr).chain(png.iter()) {
                 output::not_an_input(out, prepared.scene.input_files())?;
             }
             if args.explain {
                 output::explain(&prepared.plan(&options).explain(), args.out.json);
+            }
+            if args.explain {
+                let threads = rayon::current_num_threads();
+                let estimate =
+                    Estimate::render(&prepared.scene, args.tessellate, &options, threads);
+                output::explain_estimate(&estimate, args.out.json);
             }
             let cam = &prepared.scene.camera;
             let progress = Progress::new(cam.width as u64 * cam.height as u64);
@@ -42,6 +49,9 @@ pub fn run(args: RenderArgs) -> Result<()> {
         film.write_png(png, args.out.srgb)?;
     }
     output::warn_repairs(&stats.repairs);
+    if args.explain {
+        output::explain_peak(args.out.json);
+    }
     let summary = Summary {
         prepared: &prepared,
         stats: &stats,

@@ -43,7 +43,10 @@ use crate::sampling::{hash4, stratified, unit2};
 use crate::scene::Scene;
 
 use coverage::{Counter, Coverage, DepthBuffer, Viewport, EMPTY};
+// Their sizes are memory costs (`crate::budget`).
+pub(crate) use coverage::ClipVertex;
 use mesh::IndexedMesh;
+pub(crate) use mesh::Vertex;
 
 /// A rasterizer shading mode (docs/scene-format.md, "Shading modes of the
 /// rasterizer").

@@ -453,7 +453,9 @@ fn raycast(
 
 /// Runs the report on `scene` (named `name`) and writes it into `dir`.
 /// Renders run on the current rayon pool; `progress` gets work units, in
-/// all [`planned_work`].
+/// all [`planned_work`]. Refused with [`Error::Memory`] before anything is
+/// built if its estimated peak memory ([`crate::budget::Estimate::report`])
+/// exceeds what the process may have.
 pub fn run(
     scene: &Scene,
     name: &str,
@@ -467,6 +469,7 @@ pub fn run(
             "tessellation levels need at least 2 stacks".into(),
         ));
     }
+    crate::budget::Estimate::report(scene, config).check()?;
     let mut stage = Stages {
         scene,
         config,

@@ -1,0 +1,791 @@
+//! Memory budgets: how many bytes a command will allocate, estimated from
+//! the validated scene (or an image's header) before anything large is
+//! allocated, against how many this process may have. Work that cannot
+//! fit is refused with [`Error::Memory`] and the estimate, instead of an
+//! allocation failure that aborts the process halfway.
+//!
+//! An [`Estimate`] is a list of [`Part`]s: buffers that are *kept* to the
+//! end of the work, and *passing* ones (build scratch, the tiles of a
+//! render, the copies a write makes) that come and go one stage at a time.
+//! Its [`peak`](Estimate::peak) is every kept part plus the largest
+//! passing one. Each part is a count (triangles, vertices, pixels) times a
+//! per-item cost taken from the very structs the renderers allocate
+//! (`size_of`), with the slack of vectors that grow by doubling where one
+//! loop builds them; the only measured figure is the scratch of the obvhs
+//! BVH builder, whose structs are its own ([`BVH_BUILD_SCRATCH`]).
+//! `docs/benchmarks.md` ("Memory") compares estimates with the peak
+//! resident memory of real runs, and `tests/resources.rs` asserts that
+//! the estimate covers the peak without exceeding it by much.
+//!
+//! What the process may have ([`available`]) is the least of the system's
+//! available memory (`MemAvailable` of `/proc/meminfo`), the room left
+//! under its cgroup's memory limit (v2 `memory.max` or v1
+//! `memory.limit_in_bytes`, less what the cgroup uses beyond its
+//! reclaimable page cache), and the room left under `RLIMIT_AS`
+//! (`ulimit -v`: the limit less the address space already mapped, less
+//! what each worker thread's malloc arena reserves). Where none is known
+//! (not Linux) nothing is refused.
+
+use std::fmt::Write;
+use std::mem::size_of;
+use std::path::Path;
+
+use crate::accel::wide::{Node8, Tri4};
+use crate::error::{Error, Result};
+use crate::geometry::Triangle;
+use crate::raycast::RenderOptions;
+use crate::scene::{Scene, Shape, Tessellation};
+
+/// Bytes the BVH build allocates per triangle beyond the f32 triangles
+/// and boxes phongref hands it and the finished tree: obvhs' PLOC and
+/// reinsertion scratch, its binary tree, and the collapse's tables. Its
+/// structs are obvhs' own, so this is measured, not derived: the peak
+/// resident memory of `render --tessellate` less everything else came to
+/// 213 B on uv spheres of 1 and 4 million triangles and 232 B on the
+/// Stanford dragon (871,414 triangles) on 2026-12-16 (docs/benchmarks.md,
+/// "Memory"); rounded up.
+pub const BVH_BUILD_SCRATCH: u64 = 240;
+
+/// The 8-wide BVH's bytes per triangle: a block of four triangles
+/// ([`Tri4`]) per three triangles and an inner node ([`Node8`]) per 32
+/// (measured: 0.285 to 0.297 blocks and 0.020 to 0.021 nodes per triangle
+/// on uv spheres, the Stanford bunny and dragon, and the teapot).
+fn wide_bvh_per_triangle() -> f64 {
+    size_of::<Tri4>() as f64 / 3.0 + size_of::<Node8>() as f64 / 32.0
+}
+
+/// What the program occupies before any of the estimated buffers: its
+/// code, its threads' stacks, the allocator's own, small buffers (the
+/// peak resident memory of a 64 x 48 render is 9 MiB).
+const PROGRAM: u64 = 24 << 20;
+
+/// A malloc arena's reservation of address space per thread (glibc:
+/// `HEAP_MAX_SIZE`, 64 MiB on 64-bit), counted against `RLIMIT_AS` only.
+const ARENA: u64 = 64 << 20;
+
+/// One buffer of an estimate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Part {
+    /// What it is, in words (`"world triangles: 67076096 x 152 B"`).
+    pub what: String,
+    /// Its size in bytes.
+    pub bytes: u64,
+    /// Kept until the peak (else it passes: freed before the next stage).
+    pub kept: bool,
+}
+
+/// What a command will allocate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Estimate {
+    /// The work estimated (`"render"`, `"raster"`, `"report"`, `"compare"`).
+    pub work: &'static str,
+    /// Its buffers.
+    pub parts: Vec<Part>,
+}
+
+/// What the process may allocate, and which limit says so.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Available {
+    /// Bytes; `u64::MAX` when no limit is known.
+    pub bytes: u64,
+    /// The limit that binds.
+    pub limit: Limit,
+}
+
+/// The limits [`available`] reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Limit {
+    /// The system's `MemAvailable`.
+    System,
+    /// The process's cgroup memory limit.
+    Cgroup,
+    /// `RLIMIT_AS` (`ulimit -v`).
+    AddressSpace,
+    /// None known.
+    Unknown,
+}
+
+impl std::fmt::Display for Limit {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Limit::System => "the system's available memory",
+            Limit::Cgroup => "room under the cgroup's memory limit",
+            Limit::AddressSpace => "room under the address-space limit (ulimit -v)",
+            Limit::Unknown => "no known limit",
+        })
+    }
+}
+
+/// `count` items of `size` bytes, saturating.
+fn times(count: u64, size: usize) -> u64 {
+    count.saturating_mul(size as u64)
+}
+
+/// `count` items of `per` bytes (a fractional per-item cost), rounded up.
+fn times_f(count: u64, per: f64) -> u64 {
+    (count as f64 * per).ceil().min(u64::MAX as f64) as u64
+}
+
+/// The capacity a vector reaches when grown from empty by pushes to `n`.
+fn grown(n: u64) -> u64 {
+    n.checked_next_power_of_two().unwrap_or(u64::MAX)
+}
+
+/// Bytes of a hashbrown `HashMap` made with room for `reserved` entries
+/// and holding `entries` entries of `entry` bytes (and a control byte):
+/// its table, and the old one too when it had to grow (both are alive
+/// during the last resize).
+fn hash_map(entries: u64, reserved: u64, entry: usize) -> u64 {
+    let table = |n: u64| times(grown(n.saturating_mul(8) / 7 + 1), entry + 1);
+    if entries <= reserved {
+        table(reserved)
+    } else {
+        table(entries).saturating_add(table(entries) / 2)
+    }
+}
+
+/// A byte count for people: `1.50 GiB`, `340.0 MiB`, `12 KiB`.
+pub fn human(bytes: u64) -> String {
+    let b = bytes as f64;
+    const KIB: f64 = 1024.0;
+    if b >= KIB * KIB * KIB {
+        format!("{:.2} GiB", b / (KIB * KIB * KIB))
+    } else if b >= KIB * KIB {
+        format!("{:.1} MiB", b / (KIB * KIB))
+    } else {
+        format!("{:.0} KiB", (b / KIB).ceil())
+    }
+}
+
+/// The triangles and vertices one object becomes in the world geometry
+/// (spheres only when tessellated), saturating.
+fn object_size(shape: &Shape, tessellate: bool) -> (u64, u64) {
+    match shape {
+        Shape::Mesh(m) => (m.len() as u64, m.positions.len() as u64),
+        Shape::Plane { .. } => (2, 4),
+        Shape::Sphere { .. } if !tessellate => (0, 0),
+        Shape::Sphere {
+            tessellation: Tessellation::Uv { stacks, slices },
+            ..
+        } => {
+            let (st, sl) = (u64::from(*stacks), u64::from(*slices));
+            (2 * sl * (st - 1), 2 + (st - 1) * sl)
+        }
+        Shape::Sphere {
+            tessellation: Tessellation::Ico { subdivisions },
+            ..
+        } => {
+            let f = 1u64.checked_shl(2 * subdivisions).unwrap_or(u64::MAX);
+            (f.saturating_mul(20), f.saturating_mul(10).saturating_add(2))
+        }
+    }
+}
+
+/// What building one object's triangles allocates on the way
+/// (`scene::shapes` for generated shapes, then `Geometry::add_mesh`): the
+/// shape's own mesh (vertex directions and triangles grown by pushes,
+/// positions, normal indices, materials) and the transformed positions
+/// and normals.
+fn build_scratch(shape: &Shape, tris: u64, verts: u64) -> u64 {
+    let v3 = size_of::<glam::DVec3>();
+    let idx = size_of::<[u32; 3]>();
+    let transformed = times(verts, 2 * v3);
+    let generated = match shape {
+        Shape::Sphere { .. } => {
+            times(grown(verts), v3)
+                + times(verts, v3)
+                + times(grown(tris), idx)
+                + times(tris, idx + size_of::<u32>())
+        }
+        _ => 0,
+    };
+    transformed.saturating_add(generated)
+}
+
+impl Estimate {
+    fn new(work: &'static str) -> Estimate {
+        Estimate {
+            work,
+            parts: Vec::new(),
+        }
+    }
+
+    fn kept(&mut self, what: impl Into<String>, bytes: u64) {
+        self.push(what.into(), bytes, true);
+    }
+
+    fn passing(&mut self, what: impl Into<String>, bytes: u64) {
+        self.push(what.into(), bytes, false);
+    }
+
+    fn push(&mut self, what: String, bytes: u64, kept: bool) {
+        if bytes > 0 {
+            self.parts.push(Part { what, bytes, kept });
+        }
+    }
+
+    /// Every kept part plus the largest passing one, saturating.
+    pub fn peak(&self) -> u64 {
+        let kept = self
+            .parts
+            .iter()
+            .filter(|p| p.kept)
+            .fold(0u64, |s, p| s.saturating_add(p.bytes));
+        let passing = self.parts.iter().filter(|p| !p.kept).map(|p| p.bytes);
+        kept.saturating_add(passing.max().unwrap_or(0))
+    }
+
+    /// The world triangles of `scene` and their build: the geometry both
+    /// renderers draw from.
+    fn geometry(&mut self, scene: &Scene, tessellate: bool) -> (u64, u64) {
+        let (mut tris, mut verts, mut scratch) = (0u64, 0u64, 0u64);
+        for o in &scene.objects {
+            let (t, v) = object_size(&o.shape, tessellate);
+            tris = tris.saturating_add(t);
+            verts = verts.saturating_add(v);
+            scratch = scratch.max(build_scratch(&o.shape, t, v));
+        }
+        let per = size_of::<Triangle>();
+        self.kept(
+            format!("{tris} world triangles x {per} B"),
+            times(tris, per),
+        );
+        self.passing("building an object's triangles", scratch);
+        (tris, verts)
+    }
+
+    /// Pixels of the image, saturating.
+    fn pixels(scene: &Scene) -> u64 {
+        u64::from(scene.camera.width) * u64::from(scene.camera.height)
+    }
+
+    /// The program itself, the film, and what writing it copies: the
+    /// EXR's channels are copied out of the film, then the PNG's bytes are
+    /// made whole before encoding (and encoded into at most as many).
+    fn film(&mut self, pixels: u64, aov_channels: u64) {
+        self.kept("the program itself", PROGRAM);
+        let channel = size_of::<f32>() as u64;
+        let film = (4 + aov_channels) * channel;
+        self.kept(
+            format!("the film: {pixels} pixels x {film} B"),
+            pixels.saturating_mul(film),
+        );
+        self.passing("writing the EXR", pixels.saturating_mul(film));
+        self.passing("writing the PNG", pixels.saturating_mul(6));
+    }
+
+    /// A ray-cast render of `scene` with `options` on `threads` threads:
+    /// world triangles (spheres among them with `tessellate`), the BVH and
+    /// its build, the tiles, the AOVs, the shadow rays traced ahead per
+    /// light sample, the film and its writing.
+    pub fn render(
+        scene: &Scene,
+        tessellate: bool,
+        options: &RenderOptions,
+        threads: usize,
+    ) -> Estimate {
+        let mut e = Estimate::new("render");
+        let (tris, _) = e.geometry(scene, tessellate);
+        e.bvh(tris);
+        let pixels = Estimate::pixels(scene);
+        let a = options.aovs;
+        let channels = u64::from(a.depth) + 3 * u64::from(a.normal) + 2 * u64::from(a.prim);
+        // Tiles: colour and coverage per pixel, then (with AOVs) what each
+        // pixel's first sample saw, kept per tile and then for the image.
+        let tile = size_of::<([f32; 3], f32)>() as u64;
+        let sample = if a.any() {
+            2 * size_of::<crate::aov::AovSample>() as u64
+        } else {
+            0
+        };
+        e.passing(
+            format!("the tiles: {pixels} pixels x {} B", tile + sample),
+            pixels.saturating_mul(tile + sample),
+        );
+        if a.prim {
+            // Surface ids: a union-find over the primitives and a map of
+            // the triangles' edges (a closed mesh has 1.5 per triangle).
+            let edge = size_of::<([[u64; 3]; 2], u32)>();
+            let map = hash_map(tris.saturating_mul(3) / 2, 0, edge);
+            e.passing(
+                "the surface ids' edge map",
+                map.saturating_add(times(tris, 4)),
+            );
+        }
+        e.film(pixels, channels);
+        e.ahead(scene, tris, options, threads);
+        e
+    }
+
+    /// The wide BVH over `tris` triangles (kept) and its build (passing):
+    /// the f32 triangles and padded boxes handed to obvhs and everything
+    /// else the build allocates ([`BVH_BUILD_SCRATCH`]).
+    fn bvh(&mut self, tris: u64) {
+        if tris == 0 {
+            return;
+        }
+        let wide = times_f(tris, wide_bvh_per_triangle());
+        self.kept(format!("the BVH of {tris} triangles"), wide);
+        let inputs = size_of::<[glam::Vec3; 3]>() + size_of::<obvhs::aabb::Aabb>();
+        let build = times(tris, inputs).saturating_add(tris.saturating_mul(BVH_BUILD_SCRATCH));
+        self.passing("building the BVH", build);
+    }
+
+    /// Shadow rays traced ahead of shading: per thread, one visibility row
+    /// of a packet per sample of each light, kept between pixels (and
+    /// grown by pushes), when packets are traced at all.
+    fn ahead(&mut self, scene: &Scene, tris: u64, options: &RenderOptions, threads: usize) {
+        let shadows = scene.render.shadows && !options.no_shadows;
+        if !shadows || options.single_rays || tris < crate::raycast::PACKET_TRIANGLES as u64 {
+            return;
+        }
+        let rows: u64 = scene
+            .lights
+            .iter()
+            .map(|l| match options.light_samples {
+                Some(n) if l.is_area() => grown(u64::from(n)),
+                _ if l.is_area() => grown(u64::from(l.samples)),
+                _ => 1,
+            })
+            .fold(0, u64::saturating_add);
+        let row = size_of::<[Option<bool>; crate::accel::wide::PACKET]>();
+        self.kept(
+            format!("shadow rays traced ahead: {rows} light samples x {row} B x {threads} threads"),
+            times(rows, row).saturating_mul(threads as u64),
+        );
+    }
+
+    /// A rasterizer frame of `scene`: world triangles (spheres
+    /// tessellated), the indexed mesh and its vertex map, the per-frame
+    /// buffers (transformed vertices, depth keys, the sorted visible
+    /// pixels and their colours), the area-light samples, the film and its
+    /// writing.
+    pub fn raster(scene: &Scene) -> Estimate {
+        let mut e = Estimate::new("raster");
+        let (tris, _) = e.geometry(scene, true);
+        // Distinct corners: a smooth object's vertices (each shared by its
+        // triangles); every corner of a flat one (its face normal differs
+        // from its neighbours').
+        let corners: u64 = scene
+            .objects
+            .iter()
+            .map(|o| {
+                let (t, v) = object_size(&o.shape, true);
+                match &o.shape {
+                    Shape::Mesh(m) if o.smooth => {
+                        (v.max(m.normals.len() as u64)).min(t.saturating_mul(3))
+                    }
+                    _ if o.smooth => v,
+                    _ => t.saturating_mul(3),
+                }
+            })
+            .fold(0, u64::saturating_add);
+        let start = tris / 2 + 16;
+        let key = size_of::<([u64; 8], u32)>();
+        e.passing(
+            format!("merging {corners} distinct corners"),
+            hash_map(corners, start, key),
+        );
+        let vertex = size_of::<crate::raster::Vertex>() + size_of::<glam::DVec3>();
+        let per_tri = size_of::<[u32; 3]>() + size_of::<u32>() + 1;
+        let capacity = if corners > start {
+            grown(corners)
+        } else {
+            start
+        };
+        e.kept(
+            format!("the indexed mesh: {corners} vertices, {tris} triangles"),
+            times(capacity, vertex).saturating_add(times(tris, per_tri)),
+        );
+        // A frame, once the mesh is built: the transformed vertices (and
+        // Gouraud's vertex colours, two sides, with their flags), the
+        // depth keys, then per covered pixel (every pixel, at worst) its
+        // entry (gathered in per-block parts, concatenated, radix-sorted
+        // through a buffer: two of them at a time), the start of its
+        // triangle's run (one per pixel at worst) and its colour.
+        let clip = size_of::<crate::raster::ClipVertex>() + size_of::<[f64; 3]>();
+        let colours = 2 * size_of::<[f32; 3]>() + 2;
+        let pixels = Estimate::pixels(scene);
+        let depth = size_of::<u64>() as u64;
+        let visible = 2 * size_of::<u64>() as u64 + size_of::<[f32; 3]>() as u64;
+        let frame =
+            times(corners, clip + colours).saturating_add(pixels.saturating_mul(depth + visible));
+        e.passing(
+            format!(
+                "a frame: {corners} vertices x {} B, {pixels} pixels x {} B",
+                clip + colours,
+                depth + visible
+            ),
+            frame,
+        );
+        let samples: u64 = scene
+            .lights
+            .iter()
+            .filter(|l| l.is_area())
+            .map(|l| u64::from(l.samples))
+            .fold(0, u64::saturating_add);
+        e.kept(
+            format!("{samples} area-light sample positions"),
+            times(samples, size_of::<[f32; 2]>()),
+        );
+        e.film(pixels, 0);
+        e
+    }
+
+    /// `phongref report` on `scene`: the larger of the analytic reference
+    /// renders and the finest tessellation level (its scene, ray cast and
+    /// rasterized), plus the images every stage keeps for comparison.
+    pub fn report(scene: &Scene, config: &crate::report::Config) -> Estimate {
+        let mut e = Estimate::new("report");
+        let reference = RenderOptions {
+            light_samples: Some(config.area_reference_samples),
+            ..RenderOptions::default()
+        };
+        let threads = rayon::current_num_threads();
+        let analytic = Estimate::render(scene, false, &reference, threads);
+        let finest = config.levels.iter().copied().max().unwrap_or(2);
+        let level = crate::report::sweep::tessellated(scene, finest, config.plane_grid(finest));
+        let mut fine = Estimate::render(&level, true, &reference, threads);
+        fine.parts.extend(Estimate::raster(&level).parts);
+        let (tris, verts) = level
+            .objects
+            .iter()
+            .map(|o| object_size(&o.shape, true))
+            .fold((0u64, 0u64), |(t, v), (a, b)| (t + a, v + b));
+        let mesh = times(tris, 2 * size_of::<[u32; 3]>() + 4)
+            .saturating_add(times(verts, 2 * size_of::<glam::DVec3>()));
+        fine.kept(format!("the level's scene: {tris} triangles"), mesh);
+        let larger = if fine.peak() > analytic.peak() {
+            fine
+        } else {
+            analytic
+        };
+        e.parts = larger.parts;
+        let film = size_of::<f32>() as u64 * 4;
+        let kept = 8 * Estimate::pixels(scene).saturating_mul(film);
+        e.kept("images kept for comparison (8 films)", kept);
+        e
+    }
+
+    /// `phongref compare` of image files of the declared sizes: per image,
+    /// its decoded channels and its film; FLIP's working images; the
+    /// heatmap.
+    pub fn compare(images: &[(&Path, (u32, u32))]) -> Estimate {
+        let mut e = Estimate::new("compare");
+        e.kept("the program itself", PROGRAM);
+        let mut largest = 0;
+        for &(path, (w, h)) in images {
+            let pixels = u64::from(w) * u64::from(h);
+            largest = largest.max(pixels);
+            // Decoded: at most four f32 channels (an EXR's) or 16-bit RGBA
+            // plus its f32 RGB (a PNG's); then the film.
+            let decoded = 4 * size_of::<f32>() as u64;
+            let film = 4 * size_of::<f32>() as u64;
+            e.kept(
+                format!("{}: {w} x {h} pixels", path.display()),
+                pixels.saturating_mul(decoded + film),
+            );
+        }
+        // FLIP: both images as 8-bit sRGB, its float working images (a few
+        // three-channel ones) and the error map; the heatmap's film.
+        let flip = 2 * 3 + 4 * size_of::<[f32; 3]>() as u64 + 4;
+        e.passing("FLIP and the heatmap", largest.saturating_mul(flip + 16));
+        e
+    }
+
+    /// The estimate in words: its peak and its parts, largest first.
+    pub fn describe(&self) -> String {
+        let mut parts = self.parts.clone();
+        parts.sort_by_key(|p| std::cmp::Reverse(p.bytes));
+        let mut s = format!("{} at its peak", human(self.peak()));
+        let listed: Vec<String> = parts
+            .iter()
+            .take(4)
+            .map(|p| format!("{} {}", human(p.bytes), p.what))
+            .collect();
+        let _ = write!(s, " ({}", listed.join("; "));
+        if parts.len() > 4 {
+            let _ = write!(s, "; ...");
+        }
+        s.push(')');
+        s
+    }
+
+    /// Refuses the work if its peak exceeds what the process may have
+    /// ([`available`]).
+    pub fn check(&self) -> Result<()> {
+        self.check_within(&available())
+    }
+
+    /// Refuses the work if its peak exceeds `available`.
+    pub fn check_within(&self, available: &Available) -> Result<()> {
+        if self.peak() <= available.bytes {
+            return Ok(());
+        }
+        let hint = match self.work {
+            "compare" => "",
+            _ => "; fewer triangles (a coarser tessellation), pixels, light samples or AOVs need less",
+        };
+        Err(Error::Memory(format!(
+            "{} needs an estimated {}, more than the {} available ({}){hint}",
+            self.work,
+            self.describe(),
+            human(available.bytes),
+            available.limit
+        )))
+    }
+}
+
+/// What this process may allocate now: the least of the system's available
+/// memory, the room under its cgroup's limit and under `RLIMIT_AS`.
+pub fn available() -> Available {
+    let threads = rayon::current_num_threads() as u64;
+    let candidates = [
+        (meminfo_available(), Limit::System),
+        (cgroup_room(), Limit::Cgroup),
+        (address_space_room(threads), Limit::AddressSpace),
+    ];
+    candidates
+        .into_iter()
+        .filter_map(|(bytes, limit)| bytes.map(|bytes| Available { bytes, limit }))
+        .min_by_key(|a| a.bytes)
+        .unwrap_or(Available {
+            bytes: u64::MAX,
+            limit: Limit::Unknown,
+        })
+}
+
+/// A `key:   123 kB` line's value in bytes.
+fn kib_field(text: &str, key: &str) -> Option<u64> {
+    let line = text.lines().find(|l| l.starts_with(key))?;
+    let rest = line[key.len()..].trim_start_matches(':').trim();
+    let kib: u64 = rest.split_whitespace().next()?.parse().ok()?;
+    Some(kib.saturating_mul(1024))
+}
+
+fn meminfo_available() -> Option<u64> {
+    kib_field(
+        &std::fs::read_to_string("/proc/meminfo").ok()?,
+        "MemAvailable",
+    )
+}
+
+/// The limit less the address space this process has mapped
+/// (`VmSize`), less one malloc arena per worker thread and the main one.
+fn address_space_room(threads: u64) -> Option<u64> {
+    let limit = crate::os::address_space_limit()?;
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let mapped = kib_field(&status, "VmSize")?;
+    let arenas = ARENA.saturating_mul(threads + 1);
+    Some(limit.saturating_sub(mapped).saturating_sub(arenas))
+}
+
+/// The peak resident memory of this process so far (`VmHWM`), in bytes.
+pub fn peak_resident() -> Option<u64> {
+    kib_field(&std::fs::read_to_string("/proc/self/status").ok()?, "VmHWM")
+}
+
+/// The room under this process's cgroup memory limit: the limit less
+/// what the cgroup uses beyond its inactive page cache (which the kernel
+/// reclaims first). `None` without a limit.
+fn cgroup_room() -> Option<u64> {
+    let cgroups = std::fs::read_to_string("/proc/self/cgroup").ok()?;
+    let root = Path::new("/sys/fs/cgroup");
+    let read = |dir: &Path, file: &str| std::fs::read_to_string(dir.join(file)).ok();
+    for (v2, path) in cgroup_paths(&cgroups) {
+        // The process's own folder, or (in a container, where the mount
+        // is the cgroup itself) the mount's root.
+        let base = if v2 {
+            root.to_path_buf()
+        } else {
+            root.join("memory")
+        };
+        let dirs = [base.join(path.trim_start_matches('/')), base];
+        let (limit, usage, stat) = if v2 {
+            ("memory.max", "memory.current", "inactive_file")
+        } else {
+            (
+                "memory.limit_in_bytes",
+                "memory.usage_in_bytes",
+                "total_inactive_file",
+            )
+        };
+        for dir in dirs.iter() {
+            let Some(max) = read(dir, limit).and_then(|s| s.trim().parse::<u64>().ok()) else {
+                continue;
+            };
+            // v1 writes "no limit" as a page-rounded i64::MAX.
+            if max >= 1 << 60 {
+                break;
+            }
+            let used = read(dir, usage).and_then(|s| s.trim().parse::<u64>().ok());
+            let cache = read(dir, "memory.stat").and_then(|s| stat_field(&s, stat));
+            let used = used.unwrap_or(0).saturating_sub(cache.unwrap_or(0));
+            return Some(max.saturating_sub(used));
+        }
+    }
+    None
+}
+
+/// `(is v2, path)` of the memory cgroups in `/proc/self/cgroup`: the v2
+/// line `0::/path` and a v1 line whose controllers include `memory`.
+fn cgroup_paths(text: &str) -> Vec<(bool, &str)> {
+    text.lines()
+        .filter_map(|line| {
+            let mut f = line.splitn(3, ':');
+            let (id, controllers, path) = (f.next()?, f.next()?, f.next()?);
+            if id == "0" && controllers.is_empty() {
+                Some((true, path))
+            } else if controllers.split(',').any(|c| c == "memory") {
+                Some((false, path))
+            } else {
+                None
+            }
+        })
+        .collect()
+}
+
+/// A `key value` line of a cgroup's `memory.stat`.
+fn stat_field(text: &str, key: &str) -> Option<u64> {
+    text.lines()
+        .find_map(|l| l.strip_prefix(key)?.strip_prefix(' ')?.trim().parse().ok())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The figures of docs/rendering.md, "Memory".
+    #[test]
+    fn the_documented_costs() {
+        assert_eq!(size_of::<Triangle>(), 152);
+        assert_eq!((size_of::<Tri4>(), size_of::<Node8>()), (160, 256));
+        assert!((wide_bvh_per_triangle() - 61.33).abs() < 0.01);
+        let inputs = size_of::<[glam::Vec3; 3]>() + size_of::<obvhs::aabb::Aabb>();
+        assert_eq!(inputs, 68);
+        assert_eq!(
+            size_of::<crate::raster::Vertex>() + size_of::<glam::DVec3>(),
+            104
+        );
+        let frame = size_of::<crate::raster::ClipVertex>() + size_of::<[f64; 3]>();
+        assert_eq!(frame + 2 * size_of::<[f32; 3]>() + 2, 82);
+        assert_eq!(size_of::<crate::aov::AovSample>(), 20);
+        // The issue's sphere, ray cast: 521 B per triangle at the peak.
+        let src = "[camera]\neye = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\n\
+                   up = [0.0, 1.0, 0.0]\nfov_y = 40.0\nwidth = 1\nheight = 1\n\
+                   near = 0.1\nfar = 100.0\n[[object]]\nshape = \"sphere\"\n\
+                   tessellation = { kind = \"uv\", stacks = 4096, slices = 8192 }\n";
+        let scene = Scene::from_source(Path::new("s.toml"), src).unwrap();
+        let e = Estimate::render(&scene, true, &RenderOptions::default(), 2);
+        let per = (e.peak() - PROGRAM) as f64 / 67_092_480.0;
+        assert!((per - 521.3).abs() < 0.1, "{per}");
+        assert!(
+            e.peak() > 32 << 30 && e.peak() < 33 << 30,
+            "{}",
+            human(e.peak())
+        );
+    }
+
+    /// A scene of one uv sphere (`smooth` or not) at `w` x `h`.
+    fn sphere_scene(stacks: u32, smooth: bool, (w, h): (u32, u32)) -> Scene {
+        let src = format!(
+            "[camera]\neye = [0.0, 0.0, 4.0]\nlook_at = [0.0, 0.0, 0.0]\n\
+             up = [0.0, 1.0, 0.0]\nfov_y = 40.0\nwidth = {w}\nheight = {h}\n\
+             near = 0.1\nfar = 100.0\n[[object]]\nshape = \"sphere\"\nsmooth = {smooth}\n\
+             tessellation = {{ kind = \"uv\", stacks = {stacks}, slices = {} }}\n",
+            2 * stacks
+        );
+        Scene::from_source(Path::new("s.toml"), &src).unwrap()
+    }
+
+    /// The per-triangle and per-pixel figures of docs/rendering.md,
+    /// "Memory".
+    #[test]
+    fn the_documented_totals() {
+        let tris = 2.0 * 1024.0 * 511.0;
+        let per_triangle = |e: Estimate| (e.peak() - PROGRAM) as f64 / tris;
+        let smooth = per_triangle(Estimate::raster(&sphere_scene(512, true, (1, 1))));
+        let flat = per_triangle(Estimate::raster(&sphere_scene(512, false, (1, 1))));
+        assert!((smooth - 297.0).abs() < 3.0, "{smooth}");
+        assert!((flat - 1025.0).abs() < 3.0, "{flat}");
+        let pixels = (2048 * 2048) as f64;
+        let per_pixel = |e: Estimate| (e.peak() - PROGRAM) as f64 / pixels;
+        let film = sphere_scene(2, true, (2048, 2048));
+        let plain = RenderOptions::default();
+        let every = RenderOptions {
+            aovs: crate::aov::AovSet::parse("depth,normal,prim").unwrap(),
+            ..plain.clone()
+        };
+        let render = per_pixel(Estimate::render(&film, false, &plain, 2));
+        let aovs = per_pixel(Estimate::render(&film, false, &every, 2));
+        let raster = per_pixel(Estimate::raster(&film));
+        assert!((render - 32.0).abs() < 0.1, "{render}");
+        assert!((aovs - 96.0).abs() < 0.1, "{aovs}");
+        assert!((raster - 52.0).abs() < 0.1, "{raster}");
+    }
+
+    #[test]
+    fn proc_fields_parse() {
+        let status = "Name:\tphongref\nVmPeak:\t  2000 kB\nVmSize:\t  1500 kB\nVmHWM:\t 12 kB\n";
+        assert_eq!(kib_field(status, "VmSize"), Some(1500 * 1024));
+        assert_eq!(kib_field(status, "VmHWM"), Some(12 * 1024));
+        assert_eq!(
+            kib_field("MemAvailable:   23531492 kB\n", "MemAvailable"),
+            Some(23531492 * 1024)
+        );
+        assert_eq!(kib_field(status, "VmSwap"), None);
+        let stat = "cache 10\ninactive_file 4096\ntotal_inactive_file 8192\n";
+        assert_eq!(stat_field(stat, "inactive_file"), Some(4096));
+        assert_eq!(stat_field(stat, "total_inactive_file"), Some(8192));
+    }
+
+    #[test]
+    fn cgroup_lines_name_the_memory_controller() {
+        let v1 = "9:name=systemd:/\n4:memory:/box/1\n3:cpu,cpuacct:/x\n0::/\n";
+        assert_eq!(cgroup_paths(v1), vec![(false, "/box/1"), (true, "/")]);
+        let v2 = "0::/user.slice/session-1.scope\n";
+        assert_eq!(
+            cgroup_paths(v2),
+            vec![(true, "/user.slice/session-1.scope")]
+        );
+        assert_eq!(cgroup_paths("2:cpu,memory:/a\n"), vec![(false, "/a")]);
+    }
+
+    #[test]
+    fn peak_is_the_kept_parts_and_the_largest_passing_one() {
+        let mut e = Estimate::new("test");
+        e.kept("a", 100);
+        e.passing("b", 30);
+        e.passing("c", 50);
+        e.kept("d", 7);
+        assert_eq!(e.peak(), 157);
+        let roomy = Available {
+            bytes: 157,
+            limit: Limit::System,
+        };
+        assert!(e.check_within(&roomy).is_ok());
+        let tight = Available {
+            bytes: 156,
+            ..roomy
+        };
+        let err = e.check_within(&tight).unwrap_err().to_string();
+        assert!(
+            err.starts_with("test needs an estimated 1 KiB at its peak (1 KiB a; "),
+            "{err}"
+        );
+        assert!(
+            err.contains("more than the 1 KiB available (the system's available memory)"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn sizes_saturate_instead_of_overflowing() {
+        assert_eq!(grown(5), 8);
+        assert_eq!(grown(u64::MAX), u64::MAX);
+        assert_eq!(times(u64::MAX, 8), u64::MAX);
+        assert_eq!(human(3 << 30), "3.00 GiB");
+        assert_eq!(human(340 << 20), "340.0 MiB");
+        assert_eq!(human(1), "1 KiB");
+    }
+}

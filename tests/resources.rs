@@ -1,0 +1,293 @@
+//! Work that cannot fit (issue 17).
+//!
+//! Memory: under an address-space limit (`ulimit -v`, through `sh -c`),
+//! the issue's 4096 x 8192 sphere, a 16384 x 16384 film with every AOV and
+//! a rect light of four billion samples are refused with exit 2 and the
+//! estimate, never an allocation failure (exit 134); ordinary scenes still
+//! render under the same kind of limit; and the estimate (`--explain`)
+//! covers the peak resident memory of real runs without exceeding it by
+//! much.
+
+mod common;
+
+use std::path::Path;
+use std::process::Output;
+
+use common::{material, mesh, point, rect, sphere, stderr, temp_folder, SceneText};
+
+/// Runs phongref with `args` in `dir` under an address-space limit of
+/// `mib` MiB.
+fn limited(dir: &Path, mib: u64, args: &[&str]) -> Output {
+    let script = format!(
+        "ulimit -v {}; exec '{}' \"$@\"",
+        mib * 1024,
+        env!("CARGO_BIN_EXE_phongref")
+    );
+    std::process::Command::new("sh")
+        .current_dir(dir)
+        .arg("-c")
+        .arg(script)
+        .arg("phongref")
+        .args(args)
+        .output()
+        .expect("sh runs")
+}
+
+/// A lit scene: a camera of `w` x `h` looking at the origin, a point light,
+/// and `objects`.
+fn scene(w: u32, h: u32, objects: &[common::Table]) -> String {
+    let mut s = SceneText::new()
+        .camera([0.0, 0.5, 4.0], [0.0, 0.0, 0.0], 40.0, w, h)
+        .light(point([2.0, 3.0, 4.0]))
+        .material(material("m").kd([0.6, 0.5, 0.4]).ks([0.3, 0.3, 0.3]));
+    for o in objects {
+        s = s.object(o.clone());
+    }
+    s.build()
+}
+
+/// Asserts a refusal for memory: exit 2, the estimate in the message, no
+/// abort, no output.
+fn assert_refused_for_memory(out: &Output, work: &str, dir: &Path) {
+    let err = stderr(out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&format!("{work} needs an estimated "))
+            && err.contains("available (room under the address-space limit (ulimit -v))"),
+        "{err}"
+    );
+    assert!(
+        !err.contains("panicked") && !err.contains("memory allocation"),
+        "{err}"
+    );
+    assert!(!dir.join("o.exr").exists());
+}
+
+#[test]
+fn the_issues_sphere_and_huge_films_are_refused_under_a_memory_limit() {
+    let huge = sphere().material("m").uv(4096, 8192);
+    let dir = temp_folder(&[
+        ("sphere.toml", &scene(320, 240, &[huge])),
+        ("film.toml", &scene(16384, 16384, &[sphere().material("m")])),
+    ]);
+    let d = dir.path();
+    let start = std::time::Instant::now();
+    let out = limited(
+        d,
+        4096,
+        &["raster", "sphere.toml", "--mode", "flat", "-o", "o.exr"],
+    );
+    assert_refused_for_memory(&out, "raster", d);
+    // 2 * 8192 * (4096 - 1) triangles of 152 bytes each, at least.
+    let err = stderr(&out);
+    assert!(err.contains("67092480 world triangles x 152 B"), "{err}");
+    let out = limited(
+        d,
+        4096,
+        &["render", "sphere.toml", "--tessellate", "-o", "o.exr"],
+    );
+    assert_refused_for_memory(&out, "render", d);
+    // The analytic sphere needs no triangles: it renders.
+    let out = limited(d, 4096, &["render", "sphere.toml", "-o", "o.exr"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    std::fs::remove_file(d.join("o.exr")).unwrap();
+    std::fs::remove_file(d.join("o.png")).ok();
+    // 2^28 pixels: films, AOVs and their writing.
+    let aovs = [
+        "render",
+        "film.toml",
+        "--aov",
+        "depth,normal,prim",
+        "-o",
+        "o.exr",
+    ];
+    assert_refused_for_memory(&limited(d, 2048, &aovs), "render", d);
+    let out = limited(
+        d,
+        2048,
+        &["raster", "film.toml", "--mode", "phong", "-o", "o.exr"],
+    );
+    assert_refused_for_memory(&out, "raster", d);
+    // Refused from the scene, not after building anything.
+    assert!(start.elapsed().as_secs() < 60, "{:?}", start.elapsed());
+}
+
+#[test]
+fn a_rect_light_of_four_billion_samples_over_a_mesh_is_refused_for_memory() {
+    // Over a mesh (packets of shadow rays traced ahead) each thread keeps
+    // a row per light sample: 2^32 rows of 8 bytes.
+    let light = rect([-1.0, 3.0, -1.0], [2.0, 0.0, 0.0], [0.0, 0.0, 2.0]).samples(4_000_000_000);
+    let src = SceneText::new()
+        .camera([0.0, 0.5, 4.0], [0.0, 0.0, 0.0], 40.0, 64, 48)
+        .light(light)
+        .object(sphere().ico(3))
+        .object(mesh("m.obj"))
+        .build();
+    let dir = temp_folder(&[("s.toml", &src), ("m.obj", &grid_obj(16))]);
+    let out = limited(
+        dir.path(),
+        8192,
+        &["render", "s.toml", "--tessellate", "-o", "o.exr"],
+    );
+    assert_refused_for_memory(&out, "render", dir.path());
+    assert!(
+        stderr(&out).contains("shadow rays traced ahead: 4294967296 light samples x 8 B"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+/// An `n` x `n` grid of quads in the plane y = -1 as OBJ text.
+fn grid_obj(n: u32) -> String {
+    let mut s = String::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            let (x, z) = (
+                i as f64 / n as f64 * 4.0 - 2.0,
+                j as f64 / n as f64 * 4.0 - 2.0,
+            );
+            s += &format!("v {x} -1 {z}\n");
+        }
+    }
+    let at = |i: u32, j: u32| j * (n + 1) + i + 1;
+    for j in 0..n {
+        for i in 0..n {
+            s += &format!(
+                "f {} {} {} {}\n",
+                at(i, j),
+                at(i, j + 1),
+                at(i + 1, j + 1),
+                at(i + 1, j)
+            );
+        }
+    }
+    s
+}
+
+#[test]
+fn ordinary_scenes_render_under_a_moderate_memory_limit() {
+    let reference = common::reference_dir();
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for (args, what) in [
+        (vec!["render", "three_spheres.toml"], "render"),
+        (
+            vec![
+                "render",
+                "every_light.toml",
+                "--tessellate",
+                "--aov",
+                "depth,normal,prim",
+            ],
+            "render",
+        ),
+        (
+            vec!["raster", "three_spheres.toml", "--mode", "phong"],
+            "raster",
+        ),
+    ] {
+        let out_exr = d.join(format!("{what}.exr"));
+        let mut args = args.clone();
+        let scene = reference.join(args[1]);
+        args[1] = scene.to_str().unwrap();
+        args.extend(["-o", out_exr.to_str().unwrap()]);
+        let out = limited(d, 1024, &args);
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {}", stderr(&out));
+        assert!(out_exr.is_file());
+    }
+}
+
+/// `(estimated, peak resident)` bytes from `--explain`'s memory lines.
+fn explained(out: &Output) -> (u64, u64) {
+    let text = common::stdout(out);
+    let field = |prefix: &str| -> u64 {
+        let line = text
+            .lines()
+            .find(|l| l.starts_with(prefix))
+            .unwrap_or_else(|| panic!("{text}"));
+        let at = line.find(" = ").expect("= N bytes") + 3;
+        line[at..]
+            .split(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .expect("bytes")
+    };
+    (field("memory: estimated "), field("memory: peak resident "))
+}
+
+#[test]
+fn the_estimate_covers_the_measured_peak_without_exceeding_it_much() {
+    // A million triangles, smooth (shared vertices) and flat (three
+    // corners each); and 2048 x 2048 pixels all covered (a plane filling
+    // the view: the estimate counts every pixel as covered).
+    let sphere_1m = sphere().material("m").uv(512, 1024);
+    let flat_1m = sphere_1m.clone().line("smooth = false");
+    let wall = common::plane()
+        .material("m")
+        .normal([0.0, 0.0, 1.0])
+        .size([100.0, 100.0]);
+    let dir = temp_folder(&[
+        ("mesh.toml", &scene(160, 120, &[sphere_1m])),
+        ("flat.toml", &scene(160, 120, &[flat_1m])),
+        ("film.toml", &scene(2048, 2048, &[wall])),
+    ]);
+    let d = dir.path();
+    let cases: [&[&str]; 5] = [
+        &[
+            "render",
+            "mesh.toml",
+            "--tessellate",
+            "--explain",
+            "-o",
+            "o.exr",
+        ],
+        &[
+            "raster",
+            "mesh.toml",
+            "--mode",
+            "gouraud",
+            "--explain",
+            "-o",
+            "o.exr",
+        ],
+        &[
+            "raster",
+            "flat.toml",
+            "--mode",
+            "flat",
+            "--explain",
+            "-o",
+            "o.exr",
+        ],
+        &[
+            "render",
+            "film.toml",
+            "--aov",
+            "depth,normal,prim",
+            "--explain",
+            "-o",
+            "o.exr",
+        ],
+        &[
+            "raster",
+            "film.toml",
+            "--mode",
+            "phong",
+            "--explain",
+            "-o",
+            "o.exr",
+        ],
+    ];
+    for args in cases {
+        let out = common::phongref_in(d, args);
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {}", stderr(&out));
+        let (estimate, peak) = explained(&out);
+        let ratio = estimate as f64 / peak as f64;
+        eprintln!("{args:?}: estimate {estimate}, peak {peak}: {ratio:.2}");
+        assert!(
+            (1.0..1.6).contains(&ratio),
+            "{args:?}: estimate {estimate}, peak {peak}"
+        );
+    }
+}
