@@ -60,6 +60,10 @@ pub enum Error {
     /// message ([`crate::budget`]).
     #[error("{0}")]
     Memory(String),
+    /// The work was cancelled through its [`crate::Cancel`] token (in the
+    /// command line: SIGINT or SIGTERM); nothing was written.
+    #[error("cancelled")]
+    Cancelled,
     /// Something failed that no input or argument explains: a thread pool,
     /// a plot or JSON encoding, a benchmark peer library.
     #[error("internal error: {0}")]

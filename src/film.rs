@@ -409,12 +409,54 @@ fn same_file(a: &Path, b: &Path) -> bool {
     }
 }
 
+/// A file that refuses further writes once the process was asked to
+/// terminate ([`crate::os::termination_requested`]): a write under way
+/// gives up within one buffer's worth of bytes.
+pub(crate) struct Abandonable<'f>(&'f mut std::fs::File);
+
+impl std::io::Seek for Abandonable<'_> {
+    fn seek(&mut self, to: std::io::SeekFrom) -> std::io::Result<u64> {
+        self.0.seek(to)
+    }
+}
+
+impl std::io::Write for Abandonable<'_> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        if crate::os::termination_requested() {
+            // Not `Interrupted`: `write_all` would retry that.
+            return Err(std::io::Error::other("cancelled by a termination signal"));
+        }
+        self.0.write(buf)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.0.flush()
+    }
+}
+
+/// Test hook: `PHONGREF_TEST_PAUSE_BEFORE_RENAME_MS` holds every finished
+/// write that long before its rename (waking early on a termination
+/// signal), so that tests can signal a process while it writes.
+fn test_pause() {
+    let Some(ms) = std::env::var("PHONGREF_TEST_PAUSE_BEFORE_RENAME_MS")
+        .ok()
+        .and_then(|v| v.parse::<u64>().ok())
+    else {
+        return;
+    };
+    let until = std::time::Instant::now() + std::time::Duration::from_millis(ms);
+    while std::time::Instant::now() < until && !crate::os::termination_requested() {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+}
+
 /// Writes through `write` to a temporary file next to `path`, then renames it
 /// over `path`. On any error the temporary file is removed and `path` is
-/// untouched.
+/// untouched; likewise when the process receives a termination signal it
+/// watches ([`crate::os::cancel_on_termination`]) before the rename, which
+/// gives [`Error::Cancelled`].
 pub(crate) fn write_atomic(
     path: &Path,
-    write: impl FnOnce(&mut std::io::BufWriter<&mut std::fs::File>) -> std::io::Result<()>,
+    write: impl FnOnce(&mut std::io::BufWriter<Abandonable>) -> std::io::Result<()>,
 ) -> Result<()> {
     check_output(path)?;
     let dir: PathBuf = match path.parent() {
@@ -426,10 +468,18 @@ pub(crate) fn write_atomic(
         .prefix(".phongref-")
         .tempfile_in(&dir)
         .map_err(|e| Error::io(path, e))?;
+    let cancelled = || crate::os::termination_requested();
     {
-        let mut buf = std::io::BufWriter::new(tmp.as_file_mut());
-        write(&mut buf).map_err(|e| Error::io(path, e))?;
-        buf.flush().map_err(|e| Error::io(path, e))?;
+        let mut buf = std::io::BufWriter::new(Abandonable(tmp.as_file_mut()));
+        let written = write(&mut buf).and_then(|()| buf.flush());
+        if cancelled() {
+            return Err(Error::Cancelled);
+        }
+        written.map_err(|e| Error::io(path, e))?;
+    }
+    test_pause();
+    if cancelled() {
+        return Err(Error::Cancelled);
     }
     // Temporary files are created private (0600); outputs are ordinary files.
     #[cfg(unix)]

@@ -35,6 +35,7 @@ pub mod aov;
 pub mod budget;
 pub mod bvhbench;
 pub mod camera;
+pub mod cancel;
 pub mod error;
 pub mod export;
 pub mod film;
@@ -55,6 +56,7 @@ pub mod scene;
 pub mod threads;
 mod timing;
 
+pub use cancel::Cancel;
 pub use error::{Error, Result};
 pub use film::Film;
 pub use pipeline::Prepared;

@@ -206,19 +206,21 @@ pub fn shade<R: Real>(
     sp: &ShadingPoint<R>,
     m: &Material<R>,
     env: &Environment<R>,
-    sample_uv: impl FnMut(usize, u32) -> [R; 2],
+    mut sample_uv: impl FnMut(usize, u32) -> [R; 2],
     visibility: impl FnMut(usize, u32, &Incident<R>) -> R,
 ) -> V3<R> {
-    shade_with::<R, General>(sp, m, env, sample_uv, visibility)
+    shade_with::<R, General>(sp, m, env, |l, s| Some(sample_uv(l, s)), visibility)
 }
 
 /// The equation with only the terms of kernel `K`: identical to [`shade`]
-/// for a scene that needs no more than those terms.
+/// for a scene that needs no more than those terms. `sample_uv` may
+/// answer `None` to stop sampling a light (cancelled work, whose value is
+/// then thrown away).
 pub(crate) fn shade_with<R: Real, K: Kernel>(
     sp: &ShadingPoint<R>,
     m: &Material<R>,
     env: &Environment<R>,
-    mut sample_uv: impl FnMut(usize, u32) -> [R; 2],
+    mut sample_uv: impl FnMut(usize, u32) -> Option<[R; 2]>,
     mut visibility: impl FnMut(usize, u32, &Incident<R>) -> R,
 ) -> V3<R> {
     let mut color = m.emission + m.ka.mul_elem(env.ambient);
@@ -228,7 +230,12 @@ pub(crate) fn shade_with<R: Real, K: Kernel>(
         let mut sum = V3::zero();
         for s in 0..count {
             let uv = if area {
-                sample_uv(index, s)
+                // No position: the caller gives up (its work was
+                // cancelled), so the value no longer matters.
+                let Some(uv) = sample_uv(index, s) else {
+                    break;
+                };
+                uv
             } else {
                 [R::zero(); 2]
             };

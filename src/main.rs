@@ -22,6 +22,13 @@ fn main() -> ExitCode {
     let cli = Cli::parse_from(cli::args::arguments());
     match cli::run(cli.command) {
         Ok(code) => code,
+        // Interrupted: the shell's convention, 128 + the signal's number.
+        Err(phongref::Error::Cancelled) => {
+            let signal = phongref::os::termination_signal().unwrap_or(2);
+            let name = if signal == 15 { "SIGTERM" } else { "SIGINT" };
+            eprintln!("phongref: stopped by {name}");
+            ExitCode::from(128 + signal as u8)
+        }
         Err(e) => {
             eprintln!("phongref: error: {e}");
             ExitCode::from(2)

@@ -1,13 +1,17 @@
 //! The operating-system calls phongref makes, as safe functions: the signal
-//! dispositions the command line wants, the address-space limit the
-//! memory budget respects, and the huge-page advice the BVH gives for its
-//! arrays. Each is a no-op (or answers "unknown") where the OS (anything but Linux
+//! dispositions the command line wants (SIGPIPE, SIGXFSZ, and SIGINT /
+//! SIGTERM turned into a [`Cancel`]), the address-space limit the memory
+//! budget respects, and the huge-page advice the BVH gives for its arrays.
+//! Each is a no-op (or answers "unknown") where the OS (anything but Linux
 //! here) does not offer it.
 //!
 //! Promise: the only `unsafe` on the way to the OS (the C calls themselves);
 //! nothing here changes memory contents or what a program computes.
 
 use std::mem::MaybeUninit;
+use std::sync::atomic::{AtomicBool, AtomicI32, AtomicPtr, Ordering};
+
+use crate::cancel::Cancel;
 
 /// Size of a huge page (x86-64 and most Linux configurations): the
 /// alignment [`advise_huge_pages`] works in.
@@ -73,4 +77,76 @@ pub fn address_space_limit() -> Option<u64> {
     }
     #[cfg(not(target_os = "linux"))]
     None
+}
+
+/// The termination signal received, 0 while none was.
+static SIGNAL: AtomicI32 = AtomicI32::new(0);
+
+/// The flag of the token the handler sets: a leaked `Arc`'s, so it is
+/// valid for the rest of the process.
+static FLAG: AtomicPtr<AtomicBool> = AtomicPtr::new(std::ptr::null_mut());
+
+/// The handler of SIGINT and SIGTERM: only atomics and async-signal-safe
+/// calls. The first signal records itself and sets the token; a second
+/// one (the work did not stop, or the user insists) ends the process by
+/// the signal's default action, as if there were no handler.
+#[cfg(target_os = "linux")]
+extern "C" fn on_termination(signal: libc::c_int) {
+    let first = SIGNAL
+        .compare_exchange(0, signal, Ordering::SeqCst, Ordering::SeqCst)
+        .is_ok();
+    let flag = FLAG.load(Ordering::SeqCst);
+    if !flag.is_null() {
+        // SAFETY: `flag` came from `Arc::into_raw` and is never released,
+        // so it points to a live `AtomicBool`; a store is signal-safe.
+        unsafe { (*flag).store(true, Ordering::SeqCst) };
+    }
+    if !first {
+        // SAFETY: signal and raise are async-signal-safe (POSIX); with the
+        // default disposition restored the raised signal ends the process.
+        unsafe {
+            libc::signal(signal, libc::SIG_DFL);
+            libc::raise(signal);
+        }
+    }
+}
+
+/// Makes SIGINT (Ctrl-C) and SIGTERM cancel `cancel` instead of killing the
+/// process, so that work checking the token stops cleanly (its temporary
+/// files removed, no output touched) and the command line can exit with
+/// the conventional status ([`termination_signal`]). A second signal ends
+/// the process at once. Process-wide: the token of the latest call is the
+/// one set. Also makes a write under way give up
+/// ([`termination_requested`]).
+pub fn cancel_on_termination(cancel: &Cancel) {
+    let flag = std::sync::Arc::into_raw(cancel.flag()) as *mut AtomicBool;
+    // The previous token's flag (if any) stays leaked: the handler may be
+    // reading it at this very moment.
+    FLAG.store(flag, Ordering::SeqCst);
+    #[cfg(target_os = "linux")]
+    for signal in [libc::SIGINT, libc::SIGTERM] {
+        let handler: extern "C" fn(libc::c_int) = on_termination;
+        // SAFETY: the handler only touches atomics and calls
+        // async-signal-safe functions; glibc's signal() installs it with
+        // SA_RESTART, so interrupted system calls resume.
+        unsafe {
+            libc::signal(signal, handler as libc::sighandler_t);
+        }
+    }
+}
+
+/// The first termination signal received since [`cancel_on_termination`]
+/// (`libc::SIGINT` = 2, `SIGTERM` = 15), if any.
+pub fn termination_signal() -> Option<i32> {
+    match SIGNAL.load(Ordering::SeqCst) {
+        0 => None,
+        s => Some(s),
+    }
+}
+
+/// True once a termination signal watched by [`cancel_on_termination`]
+/// was received: atomic writes ([`crate::film`]) abandon their temporary
+/// file then, whichever token the work holds.
+pub fn termination_requested() -> bool {
+    SIGNAL.load(Ordering::Relaxed) != 0
 }

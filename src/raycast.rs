@@ -12,7 +12,8 @@ use rayon::prelude::*;
 use crate::accel::wide::PACKET;
 use crate::accel::{offset_origin, Accel, Hit, Prim, Ray64};
 use crate::aov::{self, AovSample, AovSet, Aovs};
-use crate::camera::Frame;
+use crate::camera::{Camera, Frame};
+use crate::cancel::Cancel;
 use crate::error::{Error, Result};
 use crate::film::{Film, Repairs};
 use crate::geometry::Geometry;
@@ -135,11 +136,16 @@ pub(crate) struct RayCaster<'a> {
     terminator: Terminator,
     plan: Plan,
     spp: u32,
+    /// The camera: the scene's, or a smaller one for a probe.
+    camera: Camera,
     /// The camera frame, computed once rather than per pixel.
     frame: Frame,
     /// Trace camera rays and shadow rays in packets (where the scene has
     /// [`PACKET_TRIANGLES`] triangles or more).
     packets: bool,
+    /// Stops the render: checked per tile, per pixel sample and per light
+    /// sample; a cancelled render's image is unfinished.
+    cancel: Cancel,
 }
 
 /// Colour and coverage per pixel of a tile, in its row-major order.
@@ -220,11 +226,32 @@ impl<'a> RayCaster<'a> {
             terminator: options.terminator.unwrap_or(scene.render.terminator),
             lights,
             plan: plan_for(scene, geometry, options),
+            camera: scene.camera.clone(),
             frame: scene.camera.frame(),
             packets: !options.single_rays && accel.triangle_count() >= PACKET_TRIANGLES,
             spp: options
                 .samples_per_pixel
                 .unwrap_or(scene.render.samples_per_pixel),
+            cancel: Cancel::new(),
+        }
+    }
+
+    /// This render through `camera` instead of the scene's (a probe of the
+    /// same view at another resolution).
+    pub fn with_camera(self, camera: Camera) -> Self {
+        RayCaster {
+            frame: camera.frame(),
+            camera,
+            ..self
+        }
+    }
+
+    /// This render, stopping soon after `cancel` is set (its image is then
+    /// unfinished: the caller checks the token and throws it away).
+    pub fn with_cancel(self, cancel: &Cancel) -> Self {
+        RayCaster {
+            cancel: cancel.clone(),
+            ..self
         }
     }
 
@@ -238,7 +265,7 @@ impl<'a> RayCaster<'a> {
     }
 
     fn render_with<K: Kernel>(&self, progress: &(dyn Fn(u64) + Sync)) -> (Film, RenderStats) {
-        let cam = &self.scene.camera;
+        let cam = &self.camera;
         let (w, h) = (cam.width, cam.height);
         let tiles_x = w.div_ceil(TILE);
         let tiles = (tiles_x * h.div_ceil(TILE)) as usize;
@@ -246,6 +273,9 @@ impl<'a> RayCaster<'a> {
         let results: Vec<(TilePixels, Repairs, Vec<AovSample>)> = (0..tiles)
             .into_par_iter()
             .map(|t| {
+                if self.cancel.is_cancelled() {
+                    return (Vec::new(), Repairs::default(), Vec::new());
+                }
                 let (x0, y0) = ((t as u32 % tiles_x) * TILE, (t as u32 / tiles_x) * TILE);
                 let mut shadows = 0;
                 let mut out = Vec::with_capacity((TILE * TILE) as usize);
@@ -306,7 +336,7 @@ impl<'a> RayCaster<'a> {
     /// of each one's samples, and its coverage, appended to `tile.out`.
     /// Sample `s` of all the pixels is traced as one packet.
     fn pixels<K: Kernel>(&self, xs: std::ops::Range<u32>, y: u32, tile: &mut TileState) {
-        let cam = &self.scene.camera;
+        let cam = &self.camera;
         let frame = &self.frame;
         let n = xs.len();
         let pixel = |x: u32| y as u64 * cam.width as u64 + x as u64;
@@ -314,6 +344,9 @@ impl<'a> RayCaster<'a> {
         let mut hits = [0u32; PACKET];
         let mut found = [None; PACKET];
         for s in 0..self.spp {
+            if self.cancel.is_cancelled() {
+                break;
+            }
             let rays: [(Ray64, f64, f64); PACKET] = std::array::from_fn(|l| {
                 let x = xs.start + (l.min(n - 1)) as u32;
                 let [dx, dy] = pixel_offset(pixel(x), s, self.spp);
@@ -478,6 +511,9 @@ impl<'a> RayCaster<'a> {
             let area = K::AREA && light.is_area();
             let count = if area { light.samples.max(1) } else { 1 };
             for ls in 0..count {
+                if self.cancel.is_cancelled() {
+                    return;
+                }
                 let query = |l: usize| {
                     let surf = surfaces.get(l)?.as_ref()?;
                     let uv = if area {
@@ -556,7 +592,12 @@ impl<'a> RayCaster<'a> {
             &sp,
             material,
             &env,
-            |li, s| light_uv(pixel, ps, li, s, lights[li].samples).map(R::of),
+            // Checked per light sample: one pixel of an area light with
+            // billions of samples must still stop when cancelled.
+            |li, s| {
+                (!self.cancel.is_cancelled())
+                    .then(|| light_uv(pixel, ps, li, s, lights[li].samples).map(R::of))
+            },
             |li, ls, inc| {
                 if !self.plan.occludable[li] {
                     return R::one();

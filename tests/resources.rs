@@ -1,4 +1,4 @@
-//! Work that cannot fit (issue 17).
+//! Work that cannot fit, and work that would take forever (issue 17).
 //!
 //! Memory: under an address-space limit (`ulimit -v`, through `sh -c`),
 //! the issue's 4096 x 8192 sphere, a 16384 x 16384 film with every AOV and
@@ -7,13 +7,22 @@
 //! render under the same kind of limit; and the estimate (`--explain`)
 //! covers the peak resident memory of real runs without exceeding it by
 //! much.
+//!
+//! Time and signals: a long render says how much work and how long before
+//! it starts, prints progress lines on a stderr that is not a terminal,
+//! and SIGINT or SIGTERM stop a render (during the render or during the
+//! final write), a rasterizer run or a report with status 130 or 143, no
+//! temporary file left and the previous output untouched.
 
 mod common;
 
 use std::path::Path;
 use std::process::Output;
 
-use common::{material, mesh, point, rect, sphere, stderr, temp_folder, SceneText};
+use common::{
+    material, mesh, point, rect, spawn_phongref_in, sphere, stderr, temp_folder, temporary_files,
+    SceneText,
+};
 
 /// Runs phongref with `args` in `dir` under an address-space limit of
 /// `mib` MiB.
@@ -108,6 +117,10 @@ fn the_issues_sphere_and_huge_films_are_refused_under_a_memory_limit() {
         &["raster", "film.toml", "--mode", "phong", "-o", "o.exr"],
     );
     assert_refused_for_memory(&out, "raster", d);
+    // The report keeps several images of the scene's size.
+    let out = limited(d, 2048, &["report", "film.toml", "--quick", "--out", "r"]);
+    assert_refused_for_memory(&out, "report", d);
+    assert!(!d.join("r").exists(), "the report wrote before refusing");
     // Refused from the scene, not after building anything.
     assert!(start.elapsed().as_secs() < 60, "{:?}", start.elapsed());
 }
@@ -290,4 +303,193 @@ fn the_estimate_covers_the_measured_peak_without_exceeding_it_much() {
             "{args:?}: estimate {estimate}, peak {peak}"
         );
     }
+}
+
+// ---- long work and signals ----
+
+/// A folder with `s.toml` (`render` lines given) over one analytic sphere
+/// and a rect light, and an `o.exr` holding `previous`.
+fn slow_scene(render: &str, light_samples: u32) -> tempfile::TempDir {
+    let src = SceneText::new()
+        .camera([0.0, 0.5, 4.0], [0.0, 0.0, 0.0], 40.0, 64, 48)
+        .render(render)
+        .light(rect([-1.0, 3.0, -1.0], [2.0, 0.0, 0.0], [0.0, 0.0, 2.0]).samples(light_samples))
+        .object(sphere())
+        .build();
+    temp_folder(&[("s.toml", &src), ("o.exr", "previous")])
+}
+
+/// Asserts the run ended by `code` after a signal: nothing left behind,
+/// `o.exr` still `previous`, and no PNG.
+fn assert_stopped(status: std::process::ExitStatus, err: &str, code: i32, dir: &Path) {
+    assert_eq!(status.code(), Some(code), "{err}");
+    assert!(err.contains("phongref: stopped by SIG"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(temporary_files(dir), Vec::<String>::new());
+    assert_eq!(std::fs::read(dir.join("o.exr")).unwrap(), b"previous");
+    assert!(!dir.join("o.png").exists());
+}
+
+#[test]
+fn a_long_render_says_how_long_shows_progress_and_stops_on_sigint() {
+    let dir = slow_scene("samples_per_pixel = 4294836225", 1);
+    let d = dir.path();
+    let mut run = spawn_phongref_in(
+        d,
+        &["render", "s.toml", "-o", "o.exr", "--png", "o.png"],
+        &[],
+    );
+    // 64 x 48 pixels of 65535^2 samples, a light sample each: the
+    // estimate comes first, in work and time at a probe's rate.
+    assert!(
+        run.wait_for_line("phongref: a long render: ", 60.0),
+        "{:?}",
+        run.stderr
+    );
+    let said = run.stderr.last().unwrap().clone();
+    // 3072 * 4294836225 = 1.3193e13; a lone sphere casts no shadow.
+    let work =
+        "1.32e13 camera rays, up to 1.32e13 light samples (about 0.00e0 shadow rays): about ";
+    assert!(said.contains(work), "{said}");
+    assert!(said.contains(" at the rate a probe measured on "), "{said}");
+    // Then, stderr being a pipe, a progress line every few seconds.
+    assert!(
+        run.wait_for_line("phongref: progress: 0.0% (0 of 3072) after 0:00:0", 20.0),
+        "{:?}",
+        run.stderr
+    );
+    run.signal("INT");
+    let (status, err) = run.finish(20.0);
+    assert_stopped(status, &err, 130, d);
+}
+
+#[test]
+fn sigterm_stops_a_pixel_of_four_billion_light_samples() {
+    // One analytic sphere: no packets, so no memory per light sample; each
+    // pixel asks 4e9 shadow rays.
+    let dir = slow_scene("shadows = true", 4_000_000_000);
+    let d = dir.path();
+    let mut run = spawn_phongref_in(d, &["render", "s.toml", "-o", "o.exr"], &[]);
+    // 3072 * 4e9 = 1.2288e13 light samples.
+    assert!(
+        run.wait_for_line("up to 1.23e13 light samples", 60.0),
+        "{:?}",
+        run.stderr
+    );
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let sent = std::time::Instant::now();
+    run.signal("TERM");
+    let (status, err) = run.finish(20.0);
+    assert_stopped(status, &err, 143, d);
+    assert!(
+        sent.elapsed().as_secs() < 10,
+        "took {:?} to stop",
+        sent.elapsed()
+    );
+}
+
+/// Waits up to a minute for `done`.
+fn wait_until(what: &str, done: impl Fn() -> bool) {
+    let until = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while !done() {
+        assert!(
+            std::time::Instant::now() < until,
+            "{what}: not after a minute"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+}
+
+#[test]
+fn a_signal_during_the_final_write_removes_the_temporary_file() {
+    let args = ["render", "s.toml", "-o", "o.exr", "--png", "o.png"];
+    // SIGTERM while the EXR is written (each write pauses before its
+    // rename, as `PHONGREF_TEST_PAUSE_BEFORE_RENAME_MS` asks): neither
+    // output changes.
+    let dir = slow_scene("shadows = true", 4);
+    let d = dir.path();
+    std::fs::write(d.join("o.png"), "previous").unwrap();
+    let pause = [("PHONGREF_TEST_PAUSE_BEFORE_RENAME_MS", "30000")];
+    let run = spawn_phongref_in(d, &args, &pause);
+    wait_until("a temporary file", || !temporary_files(d).is_empty());
+    run.signal("TERM");
+    let (status, err) = run.finish(20.0);
+    assert_eq!(status.code(), Some(143), "{err}");
+    assert_eq!(temporary_files(d), Vec::<String>::new(), "{err}");
+    for name in ["o.exr", "o.png"] {
+        assert_eq!(std::fs::read(d.join(name)).unwrap(), b"previous", "{name}");
+    }
+    // SIGINT while the PNG is written, the EXR already in place: the EXR
+    // is the new image, the PNG the previous one.
+    let dir = slow_scene("shadows = true", 4);
+    let d = dir.path();
+    std::fs::write(d.join("o.png"), "previous").unwrap();
+    let pause = [("PHONGREF_TEST_PAUSE_BEFORE_RENAME_MS", "3000")];
+    let run = spawn_phongref_in(d, &args, &pause);
+    let exr_written = || std::fs::read(d.join("o.exr")).unwrap() != b"previous";
+    wait_until("the EXR", exr_written);
+    wait_until("the PNG's temporary file", || {
+        !temporary_files(d).is_empty()
+    });
+    run.signal("INT");
+    let (status, err) = run.finish(20.0);
+    assert_eq!(status.code(), Some(130), "{err}");
+    assert_eq!(temporary_files(d), Vec::<String>::new(), "{err}");
+    assert_eq!(std::fs::read(d.join("o.png")).unwrap(), b"previous");
+    let film = phongref::Film::read_exr(&d.join("o.exr")).expect("the new EXR");
+    assert_eq!((film.width, film.height), (64, 48));
+}
+
+#[test]
+fn sigint_stops_the_rasterizer_between_frames() {
+    let dir = slow_scene("shadows = true", 4);
+    let d = dir.path();
+    let args = [
+        "raster",
+        "s.toml",
+        "--mode",
+        "phong",
+        "--repeat",
+        "100000000",
+        "-o",
+        "o.exr",
+    ];
+    let mut run = spawn_phongref_in(d, &args, &[]);
+    assert!(
+        run.wait_for_line("phongref: progress: ", 60.0),
+        "{:?}",
+        run.stderr
+    );
+    run.signal("INT");
+    let (status, err) = run.finish(20.0);
+    assert_stopped(status, &err, 130, d);
+}
+
+#[test]
+fn sigint_stops_a_report_between_renders() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // The full default report takes tens of seconds: signalled once its
+    // first progress line is out.
+    let mut run = spawn_phongref_in(d, &["report", "--out", "r"], &[]);
+    assert!(
+        run.wait_for_line("phongref: progress: ", 120.0),
+        "{:?}",
+        run.stderr
+    );
+    run.signal("INT");
+    let (status, err) = run.finish(60.0);
+    assert_eq!(status.code(), Some(130), "{err}");
+    assert!(err.contains("phongref: stopped by SIGINT"), "{err}");
+    let mut folders = vec![d.join("r")];
+    while let Some(folder) = folders.pop() {
+        assert_eq!(temporary_files(&folder), Vec::<String>::new(), "{folder:?}");
+        for entry in std::fs::read_dir(&folder).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                folders.push(path);
+            }
+        }
+    }
+    assert!(!d.join("r/index.html").exists(), "the report finished");
 }

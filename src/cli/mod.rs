@@ -12,8 +12,23 @@ mod report;
 mod scene;
 
 use std::process::ExitCode;
+use std::sync::OnceLock;
 
 use args::Command;
+use phongref::Cancel;
+
+/// The token SIGINT and SIGTERM set, watched from its first use on: the
+/// commands that render pass it to the library, which stops, removes any
+/// temporary file and returns `Error::Cancelled` (exit 130 or 143, by
+/// `main`). Commands that never ask for it keep the default dispositions.
+pub fn cancel_token() -> &'static Cancel {
+    static TOKEN: OnceLock<Cancel> = OnceLock::new();
+    TOKEN.get_or_init(|| {
+        let cancel = Cancel::new();
+        phongref::os::cancel_on_termination(&cancel);
+        cancel
+    })
+}
 
 /// Runs one command; the exit code on success (compare and bvh-bench have
 /// verdicts of their own).

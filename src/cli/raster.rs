@@ -35,8 +35,11 @@ pub fn run(args: RasterArgs) -> Result<()> {
         }
         let load_s = start.elapsed().as_secs_f64();
         let progress = Progress::new(args.repeat as u64);
-        let timed = rasterizer.draw_timed(mode, args.repeat, &|| progress.inc(1));
+        let cancel = super::cancel_token();
+        let timed =
+            rasterizer.draw_timed_cancellable(mode, args.repeat, &|| progress.inc(1), cancel);
         progress.finish();
+        let timed = timed?;
         drop(rasterizer);
         Ok((scene, timed, load_s))
     })

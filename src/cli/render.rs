@@ -3,7 +3,6 @@
 use std::time::Instant;
 
 use phongref::aov::AovSet;
-use phongref::budget::Estimate;
 use phongref::pipeline::{exr_attributes, Prepared};
 use phongref::raycast::{RenderOptions, RenderStats};
 use phongref::{Error, Result};
@@ -25,17 +24,15 @@ pub fn run(args: RenderArgs) -> Result<()> {
             if args.explain {
                 output::explain(&prepared.plan(&options).explain(), args.out.json);
             }
-            if args.explain {
-                let threads = rayon::current_num_threads();
-                let estimate =
-                    Estimate::render(&prepared.scene, args.tessellate, &options, threads);
-                output::explain_estimate(&estimate, args.out.json);
-            }
+            let cancel = super::cancel_token();
+            let explain = (args.explain, args.out.json);
+            output::before_render(&prepared, &options, args.tessellate, explain)?;
             let cam = &prepared.scene.camera;
             let progress = Progress::new(cam.width as u64 * cam.height as u64);
             let start = Instant::now();
-            let (film, stats) = prepared.render(&options, &|n| progress.inc(n));
+            let rendered = prepared.render_cancellable(&options, &|n| progress.inc(n), cancel);
             progress.finish();
+            let (film, stats) = rendered?;
             Ok((prepared, film, stats, start.elapsed().as_secs_f64()))
         })
         .and_then(|(r, n)| r.map(|r| (r, n)))?;

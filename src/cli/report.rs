@@ -34,7 +34,10 @@ pub fn run(args: ReportArgs) -> Result<()> {
     if args.explain {
         output::explain(&report::reference_plan(&scene).explain(), false);
     }
-    let config = report::Config::new(args.quick);
+    let config = report::Config {
+        cancel: super::cancel_token().clone(),
+        ..report::Config::new(args.quick)
+    };
     let threads = args::threads(args.threads)?;
     let (result, _) = phongref::threads::with_threads(threads, || {
         let progress = Progress::new(report::planned_work(&scene, &config));

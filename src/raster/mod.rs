@@ -33,6 +33,7 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
+use crate::cancel::Cancel;
 use crate::film::Film;
 use crate::geometry::Geometry;
 use crate::light::Light;
@@ -148,7 +149,7 @@ fn shade_kernel<K: Kernel>(r: &Rasterizer, sp: &ShadingPoint<f32>, material: u32
         sp,
         &r.materials[material as usize],
         &env,
-        |li, s| r.light_uv[li][s as usize],
+        |li, s| Some(r.light_uv[li][s as usize]),
         |_, _, _| 1.0,
     )
 }
@@ -254,12 +255,35 @@ impl<'a> Rasterizer<'a> {
     /// what a GL program measures for a frame, the vertex transform to the
     /// last shaded pixel. `progress` is called after each frame.
     pub fn draw_timed(&self, mode: Mode, frames: u32, progress: &dyn Fn()) -> TimedFrames {
+        self.frames(mode, frames, progress, &Cancel::new())
+    }
+
+    /// [`Rasterizer::draw_timed`] that stops soon after `cancel` is set (it
+    /// checks between frames and between a frame's passes) and then returns
+    /// [`crate::Error::Cancelled`] instead of an unfinished image.
+    pub fn draw_timed_cancellable(
+        &self,
+        mode: Mode,
+        frames: u32,
+        progress: &dyn Fn(),
+        cancel: &Cancel,
+    ) -> crate::Result<TimedFrames> {
+        let timed = self.frames(mode, frames, progress, cancel);
+        cancel.check()?;
+        Ok(timed)
+    }
+
+    /// `frames` timed frames, fewer once `cancel` is set.
+    fn frames(&self, mode: Mode, frames: u32, progress: &dyn Fn(), cancel: &Cancel) -> TimedFrames {
         let mut film = Film::new(0, 0);
         let mut stats = RasterStats::default();
         let mut times = Vec::with_capacity(frames as usize);
         for _ in 0..frames.max(1) {
+            if cancel.is_cancelled() {
+                break;
+            }
             let start = std::time::Instant::now();
-            stats = self.draw_into(mode, &mut film);
+            stats = self.frame(mode, &mut film, cancel);
             times.push(start.elapsed().as_secs_f64() * 1e3);
             progress();
         }
@@ -273,6 +297,12 @@ impl<'a> Rasterizer<'a> {
     /// Draws one frame in `mode` into `film` (resized to the camera's image
     /// if needed, every pixel rewritten), reusing its memory.
     pub fn draw_into(&self, mode: Mode, film: &mut Film) -> RasterStats {
+        self.frame(mode, film, &Cancel::new())
+    }
+
+    /// [`Rasterizer::draw_into`], given up between passes once `cancel` is
+    /// set (the film is then unfinished).
+    fn frame(&self, mode: Mode, film: &mut Film, cancel: &Cancel) -> RasterStats {
         let view = Viewport::new(&self.scene.camera);
         let pixels = view.width as usize * view.height as usize;
         let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
@@ -291,6 +321,12 @@ impl<'a> Rasterizer<'a> {
         let depth = DepthBuffer(std::mem::take(&mut scratch.depth));
         let cov = self.coverage(&view, &scratch.verts, &scratch.clip);
         let c = cov.run(&depth, &mut scratch.facing);
+        if cancel.is_cancelled() {
+            // The depth buffer holds this frame's keys: the next frame
+            // clears it (`depth_clean` is false).
+            scratch.depth = depth.0;
+            return RasterStats::default();
+        }
         let frame = resolve::Frame {
             r: self,
             view: &view,

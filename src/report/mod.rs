@@ -32,6 +32,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use crate::cancel::Cancel;
 use crate::error::{Error, Result};
 use crate::film::{Film, Repairs};
 use crate::geometry::Geometry;
@@ -85,6 +86,10 @@ pub struct Config {
     /// Samples per area light of the analytic reference, for scenes that
     /// have area lights (the rasterizer uses the scene's own count).
     pub area_reference_samples: u32,
+    /// Stops the report soon after it is set ([`run`] then returns
+    /// [`crate::Error::Cancelled`]; files already written stay).
+    #[serde(skip)]
+    pub cancel: Cancel,
 }
 
 impl Config {
@@ -102,6 +107,7 @@ impl Config {
                 light_reference: 1024,
                 convergence_pixels: 2048,
                 area_reference_samples: 256,
+                cancel: Cancel::new(),
             }
         } else {
             Config {
@@ -115,6 +121,7 @@ impl Config {
                 light_reference: 4096,
                 convergence_pixels: 8192,
                 area_reference_samples: 1024,
+                cancel: Cancel::new(),
             }
         }
     }
@@ -358,12 +365,16 @@ struct Files {
     dir: PathBuf,
     written: Vec<String>,
     scene: Scene,
+    /// The report's token: no file is written once it is set.
+    cancel: Cancel,
 }
 
 impl Files {
     /// The path of `rel` in the folder, remembered; refused if it is one
-    /// of the scene's inputs (the scene file or a mesh).
+    /// of the scene's inputs (the scene file or a mesh), or if the report
+    /// was cancelled.
     fn path(&mut self, rel: &str) -> Result<PathBuf> {
+        self.cancel.check()?;
         let path = self.dir.join(rel);
         crate::film::not_an_input(&path, self.scene.input_files())?;
         self.written.push(rel.to_string());
@@ -441,13 +452,15 @@ fn raycast(
     prepared: &Prepared,
     options: &RenderOptions,
     progress: &(dyn Fn(u64) + Sync),
+    cancel: &Cancel,
 ) -> (Film, Repairs) {
     let spp = options
         .samples_per_pixel
         .unwrap_or(prepared.scene.render.samples_per_pixel);
     let per_pixel =
         u64::from(spp) * (1 + sweep::light_work(&prepared.scene, options.light_samples));
-    let (film, stats) = prepared.render(options, &|n| progress(n * per_pixel));
+    // Unfinished when cancelled: the next file written refuses then.
+    let (film, stats) = prepared.render_until(options, &|n| progress(n * per_pixel), cancel);
     (film, stats.repairs)
 }
 
@@ -482,6 +495,7 @@ pub fn run(
             dir: dir.to_path_buf(),
             written: Vec::new(),
             scene: scene.clone(),
+            cancel: config.cancel.clone(),
         },
         repairs: Repairs::default(),
     };

@@ -74,15 +74,17 @@ impl Stages<'_> {
             ..base.clone()
         };
         let cost = sweep::raycast_cost(scene, 1, self.area);
-        let (reference, t_ref) = self
-            .meter
-            .time(cost, |p| raycast(&analytic, &no_shadows, p));
+        let (reference, t_ref) = self.meter.time(cost, |p| {
+            raycast(&analytic, &no_shadows, p, &self.config.cancel)
+        });
         let reference = self.keep(reference);
-        let (shadowed, t_shadowed) = self.meter.time(cost, |p| raycast(&analytic, &base, p));
-        let shadowed = self.keep(shadowed);
-        let (single, t_single) = self
+        let (shadowed, t_shadowed) = self
             .meter
-            .time(cost, |p| raycast(&analytic, &f32_options, p));
+            .time(cost, |p| raycast(&analytic, &base, p, &self.config.cancel));
+        let shadowed = self.keep(shadowed);
+        let (single, t_single) = self.meter.time(cost, |p| {
+            raycast(&analytic, &f32_options, p, &self.config.cancel)
+        });
         let single = self.keep(single);
         let files = &mut self.files;
         files.png("images/analytic.png", &reference)?;
@@ -127,6 +129,7 @@ impl Stages<'_> {
     /// One level: the scene tessellated, its mesh ray cast (reference b),
     /// and each mode drawn and measured against both references.
     fn level(&mut self, li: usize, stacks: u32, reference: &Film) -> Result<(Level, Vec<ModeRow>)> {
+        self.config.cancel.check()?;
         let scene = self.scene;
         let grid = self.config.plane_grid(stacks);
         let level_scene = sweep::tessellated(scene, stacks, grid);
@@ -150,7 +153,9 @@ impl Stages<'_> {
             ..RenderOptions::default()
         };
         let cost = sweep::raycast_cost(&level_scene, 1, self.area);
-        let (mesh_film, t_mesh) = self.meter.time(cost, |p| raycast(&mesh, &no_shadows, p));
+        let (mesh_film, t_mesh) = self.meter.time(cost, |p| {
+            raycast(&mesh, &no_shadows, p, &self.config.cancel)
+        });
         let mesh_film = self.keep(mesh_film);
         drop(mesh);
         let rasterizer = Rasterizer::new(&level_scene, &geometry);
@@ -262,6 +267,7 @@ impl Stages<'_> {
     /// One series: its reference, then each sample count, timed and
     /// measured against it, with the fitted slope.
     fn series(&mut self, spec: SeriesSpec) -> Result<Series> {
+        self.config.cancel.check()?;
         let prepared = Prepared::from_scene(spec.scene.clone(), false, 0.0);
         let light_samples = |o: &RenderOptions| o.light_samples;
         let cost = |n: u32| {
@@ -273,7 +279,9 @@ impl Stages<'_> {
             )
         };
         let ref_options = (spec.options)(spec.reference);
-        let (reference, reference_time) = self.meter.once(|p| raycast(&prepared, &ref_options, p));
+        let (reference, reference_time) = self
+            .meter
+            .once(|p| raycast(&prepared, &ref_options, p, &self.config.cancel));
         let reference = self.keep(reference);
         let name = spec.name;
         self.files
@@ -281,9 +289,9 @@ impl Stages<'_> {
         let mut points = Vec::new();
         for &n in spec.samples {
             let options = (spec.options)(n);
-            let (film, time) = self
-                .meter
-                .time(cost(n), |p| raycast(&prepared, &options, p));
+            let (film, time) = self.meter.time(cost(n), |p| {
+                raycast(&prepared, &options, p, &self.config.cancel)
+            });
             let film = self.keep(film);
             points.push(SeriesPoint {
                 samples: n,

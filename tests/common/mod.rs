@@ -581,3 +581,111 @@ pub fn sorted_keys(obj: &serde_json::Map<String, serde_json::Value>) -> Vec<&str
     keys.sort();
     keys
 }
+
+/// A phongref process running in the background, its stderr read line by
+/// line as it comes (for the tests that signal a process mid-work).
+pub struct Running {
+    pub child: std::process::Child,
+    lines: std::sync::mpsc::Receiver<String>,
+    /// Every stderr line received so far.
+    pub stderr: Vec<String>,
+}
+
+/// Starts the phongref binary with `args` in `dir`, with the environment
+/// variables `env` set; stdout is discarded.
+pub fn spawn_phongref_in(dir: &Path, args: &[&str], env: &[(&str, &str)]) -> Running {
+    use std::io::BufRead;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_phongref"))
+        .current_dir(dir)
+        .args(args)
+        .envs(env.iter().copied())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the binary starts");
+    let stderr = child.stderr.take().expect("piped stderr");
+    let (send, lines) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(stderr)
+            .lines()
+            .map_while(Result::ok)
+        {
+            if send.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    Running {
+        child,
+        lines,
+        stderr: Vec::new(),
+    }
+}
+
+impl Running {
+    /// Waits up to `seconds` for a stderr line containing `text`; true if
+    /// one came.
+    pub fn wait_for_line(&mut self, text: &str, seconds: f64) -> bool {
+        let until = std::time::Instant::now() + std::time::Duration::from_secs_f64(seconds);
+        if self.stderr.iter().any(|l| l.contains(text)) {
+            return true;
+        }
+        while let Some(left) = until.checked_duration_since(std::time::Instant::now()) {
+            match self.lines.recv_timeout(left) {
+                Ok(line) => {
+                    let found = line.contains(text);
+                    self.stderr.push(line);
+                    if found {
+                        return true;
+                    }
+                }
+                Err(_) => return false,
+            }
+        }
+        false
+    }
+
+    /// Sends `signal` (`"INT"`, `"TERM"`) with kill(1).
+    pub fn signal(&self, signal: &str) {
+        let status = Command::new("kill")
+            .args([&format!("-{signal}"), &self.child.id().to_string()])
+            .status()
+            .expect("kill runs");
+        assert!(status.success(), "kill -{signal}");
+    }
+
+    /// Waits for the process to end (at most `seconds`, else kills it and
+    /// panics): its exit status and all of its stderr.
+    pub fn finish(mut self, seconds: f64) -> (std::process::ExitStatus, String) {
+        let until = std::time::Instant::now() + std::time::Duration::from_secs_f64(seconds);
+        let status = loop {
+            if let Some(status) = self.child.try_wait().expect("wait") {
+                break status;
+            }
+            if std::time::Instant::now() > until {
+                let _ = self.child.kill();
+                panic!("still running after {seconds} s: {:?}", self.stderr);
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        };
+        while let Ok(line) = self.lines.recv_timeout(std::time::Duration::from_secs(5)) {
+            self.stderr.push(line);
+        }
+        (status, self.stderr.join("\n"))
+    }
+}
+
+/// The names in `dir` that start with `.phongref-` (temporary files of
+/// writes under way or abandoned).
+pub fn temporary_files(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .expect("a folder")
+        .map(|e| {
+            e.expect("an entry")
+                .file_name()
+                .to_string_lossy()
+                .into_owned()
+        })
+        .filter(|n| n.starts_with(".phongref-"))
+        .collect()
+}
