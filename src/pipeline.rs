@@ -65,6 +65,23 @@ impl Prepared {
     }
 }
 
+/// Writes an image of `scene` as every command does: the EXR with the
+/// header attributes of [`exr_attributes`] (`described`: the settings
+/// used), and the 8-bit PNG beside it when `png` is given.
+pub fn write_images(
+    film: &Film,
+    scene: &Scene,
+    described: &str,
+    (exr, png): (&Path, Option<&Path>),
+    srgb: bool,
+) -> Result<()> {
+    film.write_exr(exr, &exr_attributes(scene, described))?;
+    if let Some(png) = png {
+        film.write_png(png, srgb)?;
+    }
+    Ok(())
+}
+
 /// The EXR header attributes phongref writes: version, the scene's SHA-256
 /// and the options used.
 pub fn exr_attributes(scene: &Scene, options: &str) -> Vec<(String, String)> {

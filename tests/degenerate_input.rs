@@ -241,49 +241,40 @@ fn each_number_replaced_by(value: &str) -> (usize, usize) {
     (refused, rendered)
 }
 
-#[test]
-fn the_smallest_subnormal_in_every_field() {
-    let (refused, rendered) = each_number_replaced_by("5e-324");
+/// Each number of the full scene replaced by `value` in turn: every case
+/// was refused with its location or rendered finite (checked inside), and
+/// the value is neither refused nor accepted everywhere.
+fn some_refused_the_rest_rendered(value: &str) {
+    let (refused, rendered) = each_number_replaced_by(value);
     assert!(
         refused > 0 && rendered > 0,
-        "{refused} refused, {rendered} rendered"
+        "{value}: {refused} refused, {rendered} rendered"
     );
+}
+
+#[test]
+fn the_smallest_subnormal_in_every_field() {
+    some_refused_the_rest_rendered("5e-324");
 }
 
 #[test]
 fn a_subnormal_near_the_normal_range_in_every_field() {
-    let (refused, rendered) = each_number_replaced_by("1.5e-308");
-    assert!(
-        refused > 0 && rendered > 0,
-        "{refused} refused, {rendered} rendered"
-    );
+    some_refused_the_rest_rendered("1.5e-308");
 }
 
 #[test]
 fn the_largest_f64_in_every_field() {
-    let (refused, rendered) = each_number_replaced_by("1.7976931348623157e308");
-    assert!(
-        refused > 0 && rendered > 0,
-        "{refused} refused, {rendered} rendered"
-    );
+    some_refused_the_rest_rendered("1.7976931348623157e308");
 }
 
 #[test]
 fn a_huge_value_in_every_field() {
-    let (refused, rendered) = each_number_replaced_by("1e300");
-    assert!(
-        refused > 0 && rendered > 0,
-        "{refused} refused, {rendered} rendered"
-    );
+    some_refused_the_rest_rendered("1e300");
 }
 
 #[test]
 fn negative_zero_in_every_field() {
-    let (refused, rendered) = each_number_replaced_by("-0.0");
-    assert!(
-        refused > 0 && rendered > 0,
-        "{refused} refused, {rendered} rendered"
-    );
+    some_refused_the_rest_rendered("-0.0");
 }
 
 #[test]

@@ -7,7 +7,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use phongref::film::Repairs;
+use phongref::film::{Film, Repairs};
+use phongref::scene::Scene;
 use phongref::{Error, Result};
 
 use super::args::OutputArgs;
@@ -82,6 +83,21 @@ pub fn emit(text: &str) -> Result<()> {
         }
         _ => Ok(()),
     }
+}
+
+/// Writes a command's image ([`phongref::pipeline::write_images`]), then
+/// the warning when its values needed repairs.
+pub fn write_images(
+    film: &Film,
+    repairs: &Repairs,
+    scene: &Scene,
+    described: &str,
+    paths: (&Path, Option<&Path>),
+    srgb: bool,
+) -> Result<()> {
+    phongref::pipeline::write_images(film, scene, described, paths, srgb)?;
+    warn_repairs(repairs);
+    Ok(())
 }
 
 /// Warns on stderr when the lighting equation produced NaN.

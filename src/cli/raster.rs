@@ -3,7 +3,6 @@
 use std::time::Instant;
 
 use phongref::geometry::Geometry;
-use phongref::pipeline::exr_attributes;
 use phongref::raster::{Mode, Rasterizer, TimedFrames};
 use phongref::scene::Scene;
 use phongref::{Error, Result};
@@ -51,13 +50,15 @@ pub fn run(args: RasterArgs) -> Result<()> {
         "raster mode={mode} two_sided={} precision=f32 shadows=false",
         scene.render.two_sided
     );
-    timed
-        .film
-        .write_exr(&exr, &exr_attributes(&scene, &described))?;
-    if let Some(png) = &png {
-        timed.film.write_png(png, args.out.srgb)?;
-    }
-    output::warn_repairs(&timed.stats.repairs);
+    let paths = (exr.as_path(), png.as_deref());
+    output::write_images(
+        &timed.film,
+        &timed.stats.repairs,
+        &scene,
+        &described,
+        paths,
+        args.out.srgb,
+    )?;
     if args.out.json {
         println!("{}", json(mode, &timed, load_s, threads));
     } else {

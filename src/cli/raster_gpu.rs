@@ -19,7 +19,6 @@ pub fn run(args: RasterArgs) -> Result<()> {
 
     use phongref::geometry::Geometry;
     use phongref::gpu::{Gpu, GpuRasterizer};
-    use phongref::pipeline::exr_attributes;
     use phongref::raster::Mode;
     use phongref::scene::Scene;
 
@@ -60,13 +59,15 @@ pub fn run(args: RasterArgs) -> Result<()> {
         "raster backend=wgpu adapter={:?} mode={mode} two_sided={} precision=f32 shadows=false",
         info.name, scene.render.two_sided
     );
-    frames
-        .film
-        .write_exr(&exr, &exr_attributes(&scene, &described))?;
-    if let Some(png) = &png {
-        frames.film.write_png(png, args.out.srgb)?;
-    }
-    output::warn_repairs(&frames.stats.repairs);
+    let paths = (exr.as_path(), png.as_deref());
+    output::write_images(
+        &frames.film,
+        &frames.stats.repairs,
+        &scene,
+        &described,
+        paths,
+        args.out.srgb,
+    )?;
     if args.out.json {
         println!("{}", json(mode, &frames, load_s, threads, info));
     } else {

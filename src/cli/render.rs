@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use phongref::aov::AovSet;
 use phongref::corpus::{self, Shard};
-use phongref::pipeline::{exr_attributes, render_description, Prepared, RenderSummary};
+use phongref::pipeline::{render_description, Prepared, RenderSummary};
 use phongref::raycast::RenderOptions;
 use phongref::{Error, Result};
 
@@ -49,11 +49,15 @@ fn single(args: RenderArgs) -> Result<()> {
         })
         .and_then(|(r, n)| r.map(|r| (r, n)))?;
     let described = render_description(args.tessellate, &options, &prepared.scene);
-    film.write_exr(&exr, &exr_attributes(&prepared.scene, &described))?;
-    if let Some(png) = &png {
-        film.write_png(png, args.out.srgb)?;
-    }
-    output::warn_repairs(&stats.repairs);
+    let paths = (exr.as_path(), png.as_deref());
+    output::write_images(
+        &film,
+        &stats.repairs,
+        &prepared.scene,
+        &described,
+        paths,
+        args.out.srgb,
+    )?;
     let summary = RenderSummary::new(&prepared, &stats, render_s, threads);
     if args.out.json {
         println!("{}", summary.json());

@@ -21,7 +21,7 @@ use super::manifest::{
 };
 use super::shard::Shard;
 use crate::error::{Error, Result};
-use crate::pipeline::{exr_attributes, render_description, Prepared, RenderSummary};
+use crate::pipeline::{render_description, write_images, Prepared, RenderSummary};
 use crate::raycast::RenderOptions;
 use crate::scene::Scene;
 
@@ -274,10 +274,8 @@ impl Job {
         let (film, stats) = prepared.render(&self.options, &|_| {});
         let render_s = start.elapsed().as_secs_f64();
         let described = render_description(self.tessellate, &self.options, scene);
-        film.write_exr(&files[0], &exr_attributes(scene, &described))?;
-        if let Some(png) = files.get(1) {
-            film.write_png(png, self.srgb)?;
-        }
+        let paths = (files[0].as_path(), files.get(1).map(PathBuf::as_path));
+        write_images(&film, scene, &described, paths, self.srgb)?;
         let outputs = self
             .outputs(found)
             .into_iter()

@@ -129,17 +129,20 @@ struct Welded {
     positions: Vec<DVec3>,
     normals: Vec<DVec3>,
     triangles: Vec<[u32; 3]>,
+    /// The simplifier's copies: f32 positions, unit f32 normals.
+    positions32: Vec<[f32; 3]>,
+    normals32: Vec<f32>,
 }
 
 impl Welded {
     fn of(mesh: &TriMesh) -> Welded {
         if mesh.normal_indices == mesh.indices && mesh.normals.len() == mesh.positions.len() {
             // One normal per position already (computed normals, say).
-            return Welded {
-                positions: mesh.positions.clone(),
-                normals: mesh.normals.clone(),
-                triangles: mesh.indices.clone(),
-            };
+            return Welded::new(
+                mesh.positions.clone(),
+                mesh.normals.clone(),
+                mesh.indices.clone(),
+            );
         }
         let mut index: HashMap<(u32, u32), u32> = HashMap::new();
         let (mut positions, mut normals) = (Vec::new(), Vec::new());
@@ -157,10 +160,21 @@ impl Welded {
                 })
             })
             .collect();
+        Welded::new(positions, normals, triangles)
+    }
+
+    fn new(positions: Vec<DVec3>, normals: Vec<DVec3>, triangles: Vec<[u32; 3]>) -> Welded {
+        let positions32 = positions.iter().map(|p| p.as_vec3().to_array()).collect();
+        let normals32 = normals
+            .iter()
+            .flat_map(|n| n.normalize_or_zero().as_vec3().to_array())
+            .collect();
         Welded {
             positions,
             normals,
             triangles,
+            positions32,
+            normals32,
         }
     }
 
@@ -169,11 +183,7 @@ impl Welded {
     /// several), which the simplifier then handles in time proportional
     /// to the part.
     fn simplify(&self, group: &[u32], target: usize, sparse: bool, computed: bool) -> Vec<u32> {
-        let positions: Vec<[f32; 3]> = self
-            .positions
-            .iter()
-            .map(|p| p.as_vec3().to_array())
-            .collect();
+        let positions = &self.positions32;
         let mut options = SimplifyOptions::LockBorder;
         if sparse {
             options |= SimplifyOptions::Sparse;
@@ -183,23 +193,18 @@ impl Welded {
             // their own: positions alone decide (and faster).
             return meshopt::simplify_decoder(
                 group,
-                &positions,
+                positions,
                 3 * target,
                 f32::MAX,
                 options,
                 None,
             );
         }
-        let normals: Vec<f32> = self
-            .normals
-            .iter()
-            .flat_map(|n| n.normalize_or_zero().as_vec3().to_array())
-            .collect();
         let free = vec![SimplifyVertex::None; positions.len()];
         meshopt::simplify_with_attributes_and_locks_decoder(
             group,
-            &positions,
-            &normals,
+            positions,
+            &self.normals32,
             &[1.0; 3],
             3 * std::mem::size_of::<f32>(),
             &free,
