@@ -8,6 +8,7 @@
 //! backend sees the same rays in the same order, split into the same chunks
 //! over the same threads, so only the traversal differs.
 
+use std::num::NonZeroUsize;
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -144,11 +145,6 @@ fn time_occluded(b: &dyn Backend, rays: &[Ray32]) -> (Vec<bool>, f64) {
     (hit, start.elapsed().as_secs_f64())
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
 /// One run of the three workloads on `backend` on the current pool:
 /// seconds and hit counts per workload.
 fn sample(backend: &dyn Backend, w: &Workloads) -> ([f64; 3], [u64; 3]) {
@@ -163,7 +159,10 @@ fn sample(backend: &dyn Backend, w: &Workloads) -> ([f64; 3], [u64; 3]) {
 
 /// The median throughputs of several [`sample`]s.
 fn summarize(w: &Workloads, samples: &[([f64; 3], [u64; 3])]) -> Measured {
-    let median_of = |k: usize| median(samples.iter().map(|s| s.0[k]).collect());
+    let median_of = |k: usize| {
+        let mut seconds: Vec<f64> = samples.iter().map(|s| s.0[k]).collect();
+        crate::timing::median(&mut seconds)
+    };
     let mrays = |n: usize, s: f64| n as f64 / s / 1e6;
     Measured {
         primary_mrays: mrays(w.primary.len(), median_of(0)),
@@ -247,11 +246,14 @@ fn reference_counts(mesh: &Mesh, w: &Workloads) -> Result<[u64; 3]> {
 
 /// Runs on a new pool of `threads` workers.
 fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> Result<T> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| Error::Usage(format!("cannot start threads: {e}")))?;
-    Ok(pool.install(f))
+    Ok(pool(threads)?.install(f))
+}
+
+/// A pool of exactly `threads` workers (at least one).
+fn pool(threads: usize) -> Result<rayon::ThreadPool> {
+    crate::threads::pool(Some(
+        NonZeroUsize::new(threads).unwrap_or(NonZeroUsize::MIN),
+    ))
 }
 
 /// Builds `name` on `threads` threads, returning it with the build seconds.
@@ -335,12 +337,6 @@ pub fn run(
     reps: usize,
     mut progress: impl FnMut(&str),
 ) -> Result<Vec<Row>> {
-    let pool = |n: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .map_err(|e| Error::Usage(format!("cannot start threads: {e}")))
-    };
     let (one, all) = (pool(1)?, pool(threads)?);
     let w = all.install(|| Workloads::new(mesh));
     let mut built = Vec::new();

@@ -15,15 +15,21 @@ pub fn with_threads<T: Send>(
     threads: Option<NonZeroUsize>,
     f: impl FnOnce() -> T + Send,
 ) -> Result<(T, usize)> {
+    let pool = pool(threads)?;
+    let n = pool.current_num_threads();
+    Ok((pool.install(f), n))
+}
+
+/// A pool of `threads` workers (all cores when `None`), for callers that
+/// run several jobs on the same pool.
+pub fn pool(threads: Option<NonZeroUsize>) -> Result<rayon::ThreadPool> {
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {
         builder = builder.num_threads(n.get());
     }
-    let pool = builder
+    builder
         .build()
-        .map_err(|e| Error::Internal(format!("cannot start {threads:?} worker threads: {e}")))?;
-    let n = pool.current_num_threads();
-    Ok((pool.install(f), n))
+        .map_err(|e| Error::Internal(format!("cannot start {threads:?} worker threads: {e}")))
 }
 
 /// The number of cores this process may use (1 if unknown).
