@@ -126,7 +126,7 @@ fn interpolation_and_tessellation_errors_are_told_apart() {
         // phong's per-pixel shading of the same triangles is the ray cast's
         // up to f32 rounding; flat and gouraud are not.
         let vs_mesh = f(&r["vs_mesh"]["rmse"]);
-        if renderer == "phong" {
+        if renderer == "phong" || renderer == "wgpu_phong" {
             assert!(vs_mesh < 1e-5, "phong vs mesh {vs_mesh}");
             let tess = f(&mesh["vs_analytic"]["rmse"]);
             let total = f(&r["vs_analytic"]["rmse"]);
@@ -309,7 +309,8 @@ fn progress_adds_up_to_the_planned_work() {
     .expect("report runs");
     assert_eq!(done.into_inner(), report::planned_work(&scene, &config));
     assert_eq!(r.levels.len(), 2);
-    assert_eq!(r.modes.len(), 2 * 4);
+    let wgpu = if r.gpu.adapter.is_some() { 3 } else { 0 };
+    assert_eq!(r.modes.len(), 2 * (4 + wgpu));
     assert!(tmp.path().join("index.html").is_file());
 }
 
@@ -435,4 +436,56 @@ fn the_documented_table_at_176_and_97792_triangles() {
         }
     }
     assert_eq!(r.repairs.nan_values, 0);
+}
+
+/// With an adapter, the wgpu modes at every level, in the tables, the plot
+/// (with the adapter's name) and the image grid, their Phong equal to the
+/// mesh ray cast to f32 rounding; without one, one line saying why. A
+/// sweep run without the GPU says so.
+#[test]
+fn the_report_shows_the_gpu_or_says_why_not() {
+    let (dir, json) = quick_report();
+    let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    let levels = json["levels"].as_array().unwrap().len();
+    let rows = |renderer: &str| {
+        json["modes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|r| r["renderer"] == renderer)
+            .count()
+    };
+    match json["gpu"]["adapter"].as_str() {
+        Some(adapter) => {
+            for mode in ["flat", "gouraud", "phong"] {
+                assert_eq!(rows(&format!("wgpu_{mode}")), levels, "{mode}");
+                assert!(md.contains(&format!("| wgpu {mode} |")));
+            }
+            assert!(md.contains(&format!("The wgpu rows are drawn on {adapter}")));
+            let svg = std::fs::read_to_string(dir.join("error_vs_time.svg")).unwrap();
+            assert!(
+                svg.contains("wgpu phong")
+                    && svg.contains("llvmpipe") == adapter.contains("llvmpipe")
+            );
+            let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
+            assert!(html.contains("<th>wgpu phong</th>"));
+        }
+        None => {
+            let required = common::gpu_required();
+            assert!(!required, "{} is set: {}", common::REQUIRE_GPU, json["gpu"]);
+            assert_eq!(rows("wgpu_phong"), 0);
+            let why = json["gpu"]["missing"].as_str().expect("the reason");
+            assert_eq!(md.matches("No wgpu rows: ").count(), 1, "{why}");
+        }
+    }
+    let scene = small_scene();
+    let config = Config {
+        gpu: false,
+        ..tiny_config()
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let r = report::run(&scene, "no_gpu", &config, tmp.path(), &|_| {}).unwrap();
+    assert!(r.modes.iter().all(|m| !m.renderer.starts_with("wgpu")));
+    let md = std::fs::read_to_string(tmp.path().join("report.md")).unwrap();
+    assert!(md.contains("No wgpu rows: the sweep was run without them."));
 }

@@ -59,6 +59,8 @@ pub struct GpuFrames {
     pub stats: GpuStats,
     /// The median frame time, milliseconds.
     pub frame_ms: f64,
+    /// The fastest frame, milliseconds.
+    pub min_ms: f64,
     /// How it was measured.
     pub timing: FrameTiming,
 }
@@ -209,10 +211,12 @@ impl<'g> GpuRasterizer<'g> {
             (wall, FrameTiming::SubmitToIdle)
         };
         let (film, stats) = self.read_film()?;
+        let min_ms = times.iter().copied().fold(f64::INFINITY, f64::min);
         Ok(GpuFrames {
             film,
             stats,
             frame_ms: crate::timing::median(&mut times),
+            min_ms,
             timing,
         })
     }

@@ -19,8 +19,21 @@ fn g(v: f64) -> String {
 fn renderer_name(r: &str) -> &str {
     match r {
         "raycast_mesh" => "ray cast of the mesh",
+        "wgpu_flat" => "wgpu flat",
+        "wgpu_gouraud" => "wgpu gouraud",
+        "wgpu_phong" => "wgpu phong",
         r => r,
     }
+}
+
+/// The renderers of the image grid, in its column order: the wgpu modes
+/// only when the report has them.
+fn grid_renderers(report: &Report) -> Vec<&'static str> {
+    let mut r = vec!["raycast_mesh", "flat", "gouraud", "phong"];
+    if report.modes.iter().any(|m| m.renderer.starts_with("wgpu_")) {
+        r.extend(["wgpu_flat", "wgpu_gouraud", "wgpu_phong"]);
+    }
+    r
 }
 
 /// The rows of every table: header, then cells.
@@ -182,7 +195,7 @@ fn summary(report: &Report) -> String {
     let s = &report.scene;
     format!(
         "Scene `{}` ({} x {}, {}, {} lights, {} objects; SHA-256 {}), phongref {}, {} build, \
-         {} threads, {} s in all{}.\n\nTimes: {}.\n",
+         {} threads, {} s in all{}.\n\nTimes: {}.\n\n{}\n",
         s.file,
         s.width,
         s.height,
@@ -199,7 +212,8 @@ fn summary(report: &Report) -> String {
         } else {
             ""
         },
-        report.timing
+        report.timing,
+        report.gpu.text()
     )
 }
 
@@ -477,8 +491,8 @@ pub(super) fn page(report: &Report) -> String {
         fmt_g(MODE_HEATMAP_MAX, 3)
     );
     s += "<table class=\"grid\">\n<tr><th>level</th>";
-    let renderers = ["raycast_mesh", "flat", "gouraud", "phong"];
-    for r in renderers {
+    let renderers = grid_renderers(report);
+    for &r in &renderers {
         let _ = write!(s, "<th>{}</th>", renderer_name(r));
     }
     s += "</tr>\n";
@@ -498,7 +512,7 @@ pub(super) fn page(report: &Report) -> String {
                     count_label(level.triangles)
                 );
             }
-            for renderer in renderers {
+            for &renderer in &renderers {
                 s += "<td>";
                 if let Some(src) = report.row(renderer, li).and_then(pick) {
                     s += &img(src, what);
@@ -530,7 +544,16 @@ pub fn summary_text(report: &Report, dir: &std::path::Path) -> String {
             first.triangles, last.triangles
         );
         let (fi, li) = (0, report.levels.len() - 1);
-        for r in ["flat", "gouraud", "phong", "raycast_mesh"] {
+        let renderers = [
+            "flat",
+            "gouraud",
+            "phong",
+            "wgpu_flat",
+            "wgpu_gouraud",
+            "wgpu_phong",
+            "raycast_mesh",
+        ];
+        for r in renderers {
             if let (Some(a), Some(b)) = (report.row(r, fi), report.row(r, li)) {
                 let _ = writeln!(
                     s,

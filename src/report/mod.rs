@@ -21,6 +21,8 @@
 //! `convergence.{svg,png}`, the images and heatmaps, and `index.html`.
 
 mod glyphs;
+mod gpu;
+pub use gpu::GpuNote;
 mod html;
 pub use html::summary_text;
 mod plot;
@@ -85,6 +87,8 @@ pub struct Config {
     /// Samples per area light of the analytic reference, for scenes that
     /// have area lights (the rasterizer uses the scene's own count).
     pub area_reference_samples: u32,
+    /// Draw every mode on the GPU too (wgpu), when an adapter is present.
+    pub gpu: bool,
 }
 
 impl Config {
@@ -102,6 +106,7 @@ impl Config {
                 light_reference: 1024,
                 convergence_pixels: 2048,
                 area_reference_samples: 256,
+                gpu: true,
             }
         } else {
             Config {
@@ -115,6 +120,7 @@ impl Config {
                 light_reference: 4096,
                 convergence_pixels: 8192,
                 area_reference_samples: 1024,
+                gpu: true,
             }
         }
     }
@@ -314,9 +320,12 @@ pub struct Report {
     pub timing: String,
     /// The tessellation levels.
     pub levels: Vec<Level>,
-    /// Each renderer at each level: flat, gouraud, phong, then the mesh ray
+    /// Each renderer at each level: flat, gouraud, phong, then wgpu_flat,
+    /// wgpu_gouraud, wgpu_phong when there is a GPU, then the mesh ray
     /// cast, level by level.
     pub modes: Vec<ModeRow>,
+    /// The GPU of the wgpu rows, or why there are none.
+    pub gpu: GpuNote,
     /// The reference's rows.
     pub reference: ReferenceRows,
     /// Samples-per-pixel series.
@@ -406,7 +415,8 @@ pub fn planned_work(scene: &Scene, config: &Config) -> u64 {
     for &stacks in &config.levels {
         let level = sweep::tessellated(scene, stacks, config.plane_grid(stacks));
         total += meter.planned(sweep::raycast_cost(&level, 1, area));
-        total += 3 * meter.planned(sweep::raster_cost(&level));
+        // The CPU modes, then the GPU's (counted done with or without one).
+        total += 6 * meter.planned(sweep::raster_cost(&level));
     }
     let small = sweep::resized(scene, config.convergence_pixels);
     total += sweep::raycast_cost(&small, config.spp_reference, area);
@@ -477,6 +487,7 @@ pub fn run(
             scene: scene.clone(),
         },
         repairs: Repairs::default(),
+        gpu: gpu::GpuRows::open(config.gpu),
     };
     let scene_copy = stage.copy_scene(name)?;
     let (reference, reference_rows) = stage.references()?;
@@ -497,6 +508,7 @@ pub fn run(
         timing: timing_text(config),
         levels,
         modes,
+        gpu: stage.gpu.note.clone(),
         reference: reference_rows,
         spp,
         light_samples,

@@ -21,6 +21,9 @@ const GREEN: RGBColor = RGBColor(0, 158, 115);
 const VERMILLION: RGBColor = RGBColor(213, 94, 0);
 const BLUE: RGBColor = RGBColor(0, 114, 178);
 const GREY: RGBColor = RGBColor(90, 90, 90);
+const PURPLE: RGBColor = RGBColor(204, 121, 167);
+const YELLOW: RGBColor = RGBColor(200, 180, 40);
+const BLACK: RGBColor = RGBColor(0, 0, 0);
 
 /// One series: a polyline with labelled markers.
 struct Line {
@@ -57,12 +60,17 @@ fn modes_chart(report: &Report) -> Chart {
         ("gouraud", SKY, (6, 6)),
         ("phong", GREEN, (6, -18)),
         ("raycast_mesh", GREY, (6, 6)),
+        ("wgpu_flat", PURPLE, (6, 6)),
+        ("wgpu_gouraud", YELLOW, (6, -18)),
+        ("wgpu_phong", BLACK, (6, 6)),
     ];
     let lines = style
         .iter()
+        .filter(|(renderer, ..)| report.modes.iter().any(|r| r.renderer == *renderer))
         .map(|&(renderer, color, label_offset)| Line {
             name: match renderer {
                 "raycast_mesh" => "ray cast of the mesh".to_string(),
+                r if r.starts_with("wgpu_") => format!("wgpu {}", &r[5..]),
                 r => format!("raster {r}"),
             },
             color,
@@ -80,7 +88,13 @@ fn modes_chart(report: &Report) -> Chart {
             "{}: error against the analytic reference",
             report.scene.name
         ),
-        x_desc: format!("render time, ms (median, {} threads)", report.threads),
+        x_desc: match &report.gpu.adapter {
+            Some(adapter) => format!(
+                "render time, ms (median; CPU on {} threads, wgpu on {adapter})",
+                report.threads
+            ),
+            None => format!("render time, ms (median, {} threads)", report.threads),
+        },
         y_desc: "RMSE".into(),
         lines,
         marks: vec![(

@@ -4,6 +4,7 @@
 //! measures, writes its images, and tallies what the images' values
 //! needed ([`Repairs`]).
 
+use super::gpu::GpuRows;
 use super::sweep::{self, Meter};
 use super::{
     errors, raycast, Config, Files, Level, ModeRow, ReferenceRows, Series, SeriesPoint,
@@ -27,6 +28,8 @@ pub(super) struct Stages<'a> {
     pub files: Files,
     /// What every image's values needed, summed.
     pub repairs: Repairs,
+    /// The GPU of the wgpu rows, if any.
+    pub gpu: GpuRows,
 }
 
 impl Stages<'_> {
@@ -169,6 +172,21 @@ impl Stages<'_> {
                 mesh: Some(&mesh_film),
             };
             rows.push(self.row(mode.name(), li, &level, time, images)?);
+        }
+        let cost = sweep::raster_cost(&level_scene);
+        let meter = &self.meter;
+        let gpu_rows = self
+            .gpu
+            .draw(&level_scene, &geometry, |warm| meter.runs(warm));
+        (self.meter.progress)(3 * self.meter.planned(cost));
+        for (renderer, film, repairs, time) in gpu_rows {
+            let film = self.keep((film, repairs));
+            let images = Images {
+                film: &film,
+                reference,
+                mesh: Some(&mesh_film),
+            };
+            rows.push(self.row(&renderer, li, &level, time, images)?);
         }
         let images = Images {
             film: &mesh_film,

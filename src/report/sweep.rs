@@ -223,14 +223,7 @@ impl Meter<'_> {
     pub fn time<T>(&self, cost: u64, mut f: impl FnMut(&(dyn Fn(u64) + Sync)) -> T) -> (T, Timing) {
         let start = Instant::now();
         let result = f(self.progress);
-        let warm = start.elapsed().as_secs_f64();
-        let runs = if warm < 0.01 {
-            3 * self.max_runs
-        } else if warm < 0.1 {
-            self.max_runs
-        } else {
-            self.max_runs.min(3)
-        };
+        let runs = self.runs(start.elapsed().as_secs_f64());
         let mut times = Vec::with_capacity(runs as usize);
         for _ in 0..runs {
             let start = Instant::now();
@@ -246,6 +239,17 @@ impl Meter<'_> {
             runs,
         };
         (result, timing)
+    }
+
+    /// Timed runs after a warm-up of `warm` seconds (see [`Meter::time`]).
+    pub fn runs(&self, warm: f64) -> u32 {
+        if warm < 0.01 {
+            3 * self.max_runs
+        } else if warm < 0.1 {
+            self.max_runs
+        } else {
+            self.max_runs.min(3)
+        }
     }
 
     /// Runs `f` once, timed, for renders that are only references.

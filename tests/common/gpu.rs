@@ -8,13 +8,7 @@ use std::sync::OnceLock;
 
 use phongref::gpu::Gpu;
 
-/// The variable that turns a skip into a failure.
-pub const REQUIRE: &str = "PHONGREF_REQUIRE_GPU";
-
-/// True when GPU tests must not skip.
-pub fn required() -> bool {
-    std::env::var_os(REQUIRE).is_some_and(|v| !v.is_empty() && v != "0")
-}
+pub use super::{gpu_required as required, REQUIRE_GPU as REQUIRE};
 
 /// The test binary's GPU (opened once), or `None` after printing why
 /// `test` skips; panics instead when [`REQUIRE`] is set.

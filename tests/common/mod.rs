@@ -16,6 +16,15 @@ use phongref::pipeline::Prepared;
 use phongref::raycast::RenderOptions;
 use phongref::scene::Scene;
 
+/// The variable that makes GPU tests (and the glslang check) fail instead
+/// of skipping when there is no GPU (CI sets it).
+pub const REQUIRE_GPU: &str = "PHONGREF_REQUIRE_GPU";
+
+/// True when GPU tests must not skip.
+pub fn gpu_required() -> bool {
+    std::env::var_os(REQUIRE_GPU).is_some_and(|v| !v.is_empty() && v != "0")
+}
+
 /// The repository's `reference/` folder.
 pub fn reference_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("reference")
