@@ -294,3 +294,87 @@ fn no_adapter_is_a_clear_error() {
     assert!(common::stderr(&out).contains("needs --backend wgpu"));
     assert!(!exr.exists());
 }
+
+/// The GPU's own limits and options: an image wider than the adapter's
+/// textures, `--explain` (the CPU's plan), and wgpu's OpenGL backend on
+/// llvmpipe, which cannot render into `Rgba32Float` without Mesa's
+/// extension override: each exit 2 with a message that says so, nothing
+/// written.
+#[test]
+fn gpu_limits_and_options_are_clear_errors() {
+    let Some(gpu) = common::gpu::gpu("gpu_limits_and_options_are_clear_errors") else {
+        return;
+    };
+    let wide = 20_000;
+    let text = common::SceneText::new()
+        .camera([0.0, 0.0, 5.0], [0.0; 3], 30.0, wide, 8)
+        .light(common::point([1.0, 2.0, 3.0]))
+        .object(common::sphere())
+        .build();
+    let dir = common::temp_folder(&[("wide.toml", &text)]);
+    let out = common::phongref_in(
+        dir.path(),
+        &[
+            "raster",
+            "wide.toml",
+            "--mode",
+            "flat",
+            "--backend",
+            "wgpu",
+            "-o",
+            "w.exr",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let err = common::stderr(&out);
+    let limit = gpu.max_texture_side();
+    assert!(
+        limit < wide
+            && err.contains(&format!("{wide} x 8 pixels"))
+            && err.contains(&format!("{limit} x {limit}")),
+        "{err}"
+    );
+    let out = common::phongref_in(
+        dir.path(),
+        &[
+            "raster",
+            "wide.toml",
+            "--mode",
+            "flat",
+            "--backend",
+            "wgpu",
+            "--explain",
+            "-o",
+            "w.exr",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(common::stderr(&out).contains("--explain shows the CPU rasterizer's plan"));
+    assert!(!dir.path().join("w.exr").exists());
+    // The GL backend, where there is one without the override.
+    let scene = common::reference_dir().join("single_sphere.toml");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_phongref"))
+        .args([
+            "raster",
+            scene.to_str().unwrap(),
+            "--mode",
+            "flat",
+            "--backend",
+            "wgpu",
+        ])
+        .arg("-o")
+        .arg(dir.path().join("gl.exr"))
+        .env("WGPU_BACKEND", "gl")
+        .env_remove("MESA_EXTENSION_OVERRIDE")
+        .output()
+        .unwrap();
+    let err = common::stderr(&out);
+    if err.contains("cannot render into Rgba32Float") {
+        assert_eq!(out.status.code(), Some(2));
+        assert!(
+            err.contains("MESA_EXTENSION_OVERRIDE=+GL_ARB_color_buffer_float"),
+            "{err}"
+        );
+        assert!(!dir.path().join("gl.exr").exists());
+    }
+}

@@ -187,6 +187,11 @@ impl Gpu {
         &self.info
     }
 
+    /// The largest width and height of an image it draws.
+    pub fn max_texture_side(&self) -> u32 {
+        self.device.limits().max_texture_dimension_2d
+    }
+
     /// Runs `f`, turning validation and out-of-memory errors it causes on
     /// the device into an error naming `what`.
     pub(crate) fn checked<T>(&self, what: &str, f: impl FnOnce() -> T) -> Result<T> {

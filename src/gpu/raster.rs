@@ -115,7 +115,7 @@ impl<'g> GpuRasterizer<'g> {
     pub fn new(gpu: &'g Gpu, scene: &Scene, geometry: &Geometry) -> Result<Self> {
         let mesh = IndexedMesh::build(geometry);
         let cam = &scene.camera;
-        let limit = gpu.device.limits().max_texture_dimension_2d;
+        let limit = gpu.max_texture_side();
         if cam.width > limit || cam.height > limit {
             return Err(Error::Gpu(format!(
                 "{} x {} pixels: {} draws at most {limit} x {limit}",

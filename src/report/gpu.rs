@@ -4,9 +4,11 @@
 use serde::Serialize;
 
 use super::sweep::Timing;
+#[cfg(feature = "gpu")]
 use crate::error::Result;
 use crate::film::{Film, Repairs};
 use crate::geometry::Geometry;
+#[cfg(feature = "gpu")]
 use crate::raster::Mode;
 use crate::scene::Scene;
 
