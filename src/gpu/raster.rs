@@ -59,6 +59,8 @@ pub struct GpuFrames {
     pub stats: GpuStats,
     /// The median frame time, milliseconds.
     pub frame_ms: f64,
+    /// The fastest frame, milliseconds.
+    pub min_ms: f64,
     /// How it was measured.
     pub timing: FrameTiming,
 }
@@ -113,7 +115,7 @@ impl<'g> GpuRasterizer<'g> {
     pub fn new(gpu: &'g Gpu, scene: &Scene, geometry: &Geometry) -> Result<Self> {
         let mesh = IndexedMesh::build(geometry);
         let cam = &scene.camera;
-        let limit = gpu.device.limits().max_texture_dimension_2d;
+        let limit = gpu.max_texture_side();
         if cam.width > limit || cam.height > limit {
             return Err(Error::Gpu(format!(
                 "{} x {} pixels: {} draws at most {limit} x {limit}",
@@ -209,10 +211,12 @@ impl<'g> GpuRasterizer<'g> {
             (wall, FrameTiming::SubmitToIdle)
         };
         let (film, stats) = self.read_film()?;
+        let min_ms = times.iter().copied().fold(f64::INFINITY, f64::min);
         Ok(GpuFrames {
             film,
             stats,
             frame_ms: crate::timing::median(&mut times),
+            min_ms,
             timing,
         })
     }

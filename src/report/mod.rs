@@ -21,6 +21,8 @@
 //! `convergence.{svg,png}`, the images and heatmaps, and `index.html`.
 
 mod glyphs;
+mod gpu;
+pub use gpu::GpuNote;
 mod html;
 pub mod lod;
 pub use html::summary_text;
@@ -91,6 +93,8 @@ pub struct Config {
     pub lod_ratios: Option<Vec<f64>>,
     /// The fewest triangles a mesh level keeps (unless the mesh has fewer).
     pub lod_floor: usize,
+    /// Draw every mode on the GPU too (wgpu), when an adapter is present.
+    pub gpu: bool,
 }
 
 impl Config {
@@ -110,6 +114,7 @@ impl Config {
                 area_reference_samples: 256,
                 lod_ratios: None,
                 lod_floor: lod::DEFAULT_FLOOR,
+                gpu: true,
             }
         } else {
             Config {
@@ -125,6 +130,7 @@ impl Config {
                 area_reference_samples: 1024,
                 lod_ratios: None,
                 lod_floor: lod::DEFAULT_FLOOR,
+                gpu: true,
             }
         }
     }
@@ -378,9 +384,12 @@ pub struct Report {
     pub levels: Vec<Level>,
     /// How the mesh levels were made (`None`: the scene has no OBJ mesh).
     pub lod: Option<LodInfo>,
-    /// Each renderer at each level: flat, gouraud, phong, then the mesh ray
+    /// Each renderer at each level: flat, gouraud, phong, then wgpu_flat,
+    /// wgpu_gouraud, wgpu_phong when there is a GPU, then the mesh ray
     /// cast, level by level.
     pub modes: Vec<ModeRow>,
+    /// The GPU of the wgpu rows, or why there are none.
+    pub gpu: GpuNote,
     /// The reference's rows.
     pub reference: ReferenceRows,
     /// Samples-per-pixel series.
@@ -471,7 +480,8 @@ pub fn planned_work(scene: &Scene, config: &Config) -> u64 {
         let stacks = planned.stacks;
         let level = sweep::tessellated(scene, stacks, config.plane_grid(stacks));
         total += meter.planned(sweep::raycast_cost(&level, 1, area));
-        total += 3 * meter.planned(sweep::raster_cost(&level));
+        // The CPU modes, then the GPU's (counted done with or without one).
+        total += 6 * meter.planned(sweep::raster_cost(&level));
     }
     let small = sweep::resized(scene, config.convergence_pixels);
     total += sweep::raycast_cost(&small, config.spp_reference, area);
@@ -549,6 +559,7 @@ pub fn run(
             scene: scene.clone(),
         },
         repairs: Repairs::default(),
+        gpu: gpu::GpuRows::open(config.gpu),
     };
     let scene_copy = stage.copy_scene(name)?;
     let (reference, reference_rows) = stage.references()?;
@@ -570,6 +581,7 @@ pub fn run(
         levels,
         lod,
         modes,
+        gpu: stage.gpu.note.clone(),
         reference: reference_rows,
         spp,
         light_samples,
