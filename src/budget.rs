@@ -355,17 +355,12 @@ impl Estimate {
         );
     }
 
-    /// A rasterizer frame of `scene`: world triangles (spheres
-    /// tessellated), the indexed mesh and its vertex map, the per-frame
-    /// buffers (transformed vertices, depth keys, the sorted visible
-    /// pixels and their colours), the area-light samples, the film and its
-    /// writing.
-    pub fn raster(scene: &Scene) -> Estimate {
-        let mut e = Estimate::new("raster");
-        let (tris, _) = e.geometry(scene, true);
-        // Distinct corners: a smooth object's vertices (each shared by its
-        // triangles); every corner of a flat one (its face normal differs
-        // from its neighbours').
+    /// The rasterizer's indexed mesh of `tris` world triangles (kept) and
+    /// the map that merges their corners (passing); gives the distinct
+    /// corners. Distinct corners: a smooth object's vertices (each shared
+    /// by its triangles); every corner of a flat one (its face normal
+    /// differs from its neighbours').
+    fn indexed_mesh(&mut self, scene: &Scene, tris: u64) -> u64 {
         let corners: u64 = scene
             .objects
             .iter()
@@ -382,7 +377,7 @@ impl Estimate {
             .fold(0, u64::saturating_add);
         let start = tris / 2 + 16;
         let key = size_of::<([u64; 8], u32)>();
-        e.passing(
+        self.passing(
             format!("merging {corners} distinct corners"),
             hash_map(corners, start, key),
         );
@@ -393,10 +388,61 @@ impl Estimate {
         } else {
             start
         };
-        e.kept(
+        self.kept(
             format!("the indexed mesh: {corners} vertices, {tris} triangles"),
             times(capacity, vertex).saturating_add(times(tris, per_tri)),
         );
+        corners
+    }
+
+    /// `raster --backend wgpu` of `scene`: the CPU rasterizer's world
+    /// triangles and indexed mesh (both freed once uploaded), the buffers
+    /// uploaded (built in memory, copied by wgpu into a staging buffer and
+    /// into the device's: three copies, as a software adapter such as
+    /// lavapipe keeps its device memory in the process), the colour and
+    /// depth targets, the read-back buffer and its copy, the film and its
+    /// writing.
+    #[cfg(feature = "gpu")]
+    pub fn raster_gpu(scene: &Scene) -> Estimate {
+        let mut e = Estimate::new("raster --backend wgpu");
+        let (tris, _) = e.geometry(scene, true);
+        let corners = e.indexed_mesh(scene, tris);
+        e.gpu_frame(scene, tris, corners);
+        e.film(Estimate::pixels(scene), 0);
+        e
+    }
+
+    /// What a GPU frame of `tris` triangles and `corners` vertices holds:
+    /// the scene's buffers three times over (see [`Estimate::raster_gpu`])
+    /// and, per pixel, the colour target (16 B), the depth target (4 B),
+    /// the read-back buffer (16 B) and its copy (16 B).
+    #[cfg(feature = "gpu")]
+    fn gpu_frame(&mut self, scene: &Scene, tris: u64, corners: u64) {
+        use crate::gpu::buffers::{FACE_SIZE, VERTEX_SIZE};
+        let upload = times(grown(corners), VERTEX_SIZE)
+            .saturating_add(times(tris, FACE_SIZE))
+            .saturating_add(times(grown(tris.saturating_mul(3)), size_of::<u32>()));
+        self.kept(
+            format!("the GPU's buffers: {corners} vertices, {tris} triangles, three copies"),
+            upload.saturating_mul(3),
+        );
+        let per_pixel = 16 + 4 + 16 + 16;
+        let pixels = Estimate::pixels(scene);
+        self.kept(
+            format!("the GPU's targets: {pixels} pixels x {per_pixel} B"),
+            pixels.saturating_mul(per_pixel),
+        );
+    }
+
+    /// A rasterizer frame of `scene`: world triangles (spheres
+    /// tessellated), the indexed mesh and its vertex map, the per-frame
+    /// buffers (transformed vertices, depth keys, the sorted visible
+    /// pixels and their colours), the area-light samples, the film and its
+    /// writing.
+    pub fn raster(scene: &Scene) -> Estimate {
+        let mut e = Estimate::new("raster");
+        let (tris, _) = e.geometry(scene, true);
+        let corners = e.indexed_mesh(scene, tris);
         // A frame, once the mesh is built: the transformed vertices (and
         // Gouraud's vertex colours, two sides, with their flags), the
         // depth keys, then per covered pixel (every pixel, at worst) its
@@ -455,6 +501,14 @@ impl Estimate {
         let mesh = times(tris, 2 * size_of::<[u32; 3]>() + 4)
             .saturating_add(times(verts, 2 * size_of::<glam::DVec3>()));
         fine.kept(format!("the level's scene: {tris} triangles"), mesh);
+        fine.mesh_levels(scene, config);
+        #[cfg(feature = "gpu")]
+        if config.gpu {
+            // The wgpu rows: the GPU rasterizer's own indexed mesh while it
+            // uploads, its buffers and targets, beside the CPU's.
+            let corners = fine.indexed_mesh(&level, tris);
+            fine.gpu_frame(&level, tris, corners);
+        }
         let larger = if fine.peak() > analytic.peak() {
             fine
         } else {
@@ -464,7 +518,46 @@ impl Estimate {
         let film = size_of::<f32>() as u64 * 4;
         let kept = 8 * Estimate::pixels(scene).saturating_mul(film);
         e.kept("images kept for comparison (8 films)", kept);
+        if config.gpu && cfg!(feature = "gpu") {
+            let gpu = 3 * Estimate::pixels(scene).saturating_mul(film);
+            e.kept("the wgpu rows' images (3 films)", gpu);
+        }
         e
+    }
+
+    /// The report's levels of detail of the scene's OBJ meshes: every
+    /// level of every mesh, kept through the sweep (a `TriMesh` of about
+    /// the level's share of the mesh's vertices and triangles, the full
+    /// one included), and the simplifier's working copies of one mesh
+    /// (`report::lod`: f64 and f32 positions and normals, the welding
+    /// map, the triangles of a material group, the kept ones and the
+    /// result).
+    fn mesh_levels(&mut self, scene: &Scene, config: &crate::report::Config) {
+        let ratios = crate::report::sweep::mesh_ratios(scene, config);
+        let (v3, idx) = (size_of::<glam::DVec3>(), size_of::<[u32; 3]>());
+        let (mut levels, mut scratch) = (0u64, 0u64);
+        for o in &scene.objects {
+            let Shape::Mesh(m) = &o.shape else { continue };
+            let (tris, verts) = (
+                m.len() as u64,
+                m.positions.len().max(m.normals.len()) as u64,
+            );
+            if tris == 0 {
+                continue;
+            }
+            let bytes = times(verts, 2 * v3).saturating_add(times(tris, 2 * idx + 4));
+            let least = config.lod_floor.min(m.len()) as f64 / m.len() as f64;
+            let share: f64 = ratios.iter().map(|&r| r.clamp(least, 1.0)).sum();
+            levels = levels.saturating_add(times_f(bytes, share));
+            let welded = verts.min(tris.saturating_mul(3));
+            let per_vertex = 2 * v3 + 2 * size_of::<[f32; 3]>();
+            let simplify = times(welded, per_vertex)
+                .saturating_add(hash_map(welded, 0, size_of::<((u32, u32), u32)>()))
+                .saturating_add(times(tris, 4 * idx + 4));
+            scratch = scratch.max(simplify);
+        }
+        self.kept("the meshes' levels of detail", levels);
+        self.passing("simplifying a mesh", scratch);
     }
 
     /// `phongref compare` of image files of the declared sizes: per image,

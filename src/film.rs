@@ -109,8 +109,15 @@ impl Film {
             image
                 .write()
                 .non_parallel()
-                .to_buffered(file)
-                .map_err(|e| std::io::Error::other(e.to_string()))
+                .to_buffered(&mut *file)
+                .map_err(|e| std::io::Error::other(format!("cannot encode the EXR: {e}")))?;
+            file.flush()?;
+            // The exr crate writes text attributes in hash-map order, which
+            // differs from run to run; sorted, one image always writes the
+            // same bytes (a corpus's shards and its whole render agree byte
+            // for byte). Sorted in the file, so the encoded image is never
+            // held in memory beside the film (`crate::budget`).
+            sort_exr_header_in_place(file.get_mut())
         })
     }
 
@@ -321,6 +328,72 @@ fn checked_size(path: &Path, w: u64, h: u64) -> Result<(u32, u32)> {
     Ok((w as u32, h as u32))
 }
 
+/// Sorts the attributes of the EXR header at the start of `bytes` by name,
+/// in place; `None` (and `bytes` untouched) for a multi-part file or a
+/// header that does not end within `bytes`.
+fn sorted_exr_attributes(bytes: &mut [u8]) -> Option<()> {
+    const MAGIC: [u8; 4] = [0x76, 0x2f, 0x31, 0x01];
+    const MULTIPART: u8 = 0x10; // bit 12 of the version field
+    if bytes.get(..4)? != MAGIC || bytes.get(5)? & MULTIPART != 0 {
+        return None;
+    }
+    let zero_after = |at: usize| {
+        bytes
+            .get(at..)?
+            .iter()
+            .position(|&b| b == 0)
+            .map(|p| at + p)
+    };
+    let (start, mut at) = (8, 8);
+    let mut records = Vec::new();
+    loop {
+        let name_end = zero_after(at)?;
+        if name_end == at {
+            break;
+        }
+        let size_at = zero_after(name_end + 1)? + 1;
+        let size = i32::from_le_bytes(bytes.get(size_at..size_at + 4)?.try_into().ok()?);
+        let end = size_at + 4 + usize::try_from(size).ok()?;
+        if end > bytes.len() {
+            return None;
+        }
+        records.push((bytes[at..name_end].to_vec(), at..end));
+        at = end;
+    }
+    records.sort_by(|a, b| a.0.cmp(&b.0));
+    let sorted: Vec<u8> = records
+        .iter()
+        .flat_map(|(_, r)| bytes[r.clone()].to_vec())
+        .collect();
+    bytes[start..at].copy_from_slice(&sorted);
+    Some(())
+}
+
+/// Sorts the attributes of the EXR header at the start of `file`
+/// ([`sorted_exr_attributes`]) where it lies: a sorted header has the
+/// same length, so the offsets after it stay true. Reads a growing prefix
+/// until the header ends within it.
+fn sort_exr_header_in_place(file: &mut Abandonable) -> std::io::Result<()> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut want = 4096u64;
+    loop {
+        let mut head = Vec::new();
+        file.seek(SeekFrom::Start(0))?;
+        (&mut *file).take(want).read_to_end(&mut head)?;
+        if sorted_exr_attributes(&mut head).is_some() {
+            file.seek(SeekFrom::Start(0))?;
+            file.write_all(&head)?;
+            return file.flush();
+        }
+        if (head.len() as u64) < want {
+            return Err(std::io::Error::other(
+                "the EXR encoder wrote a header phongref cannot read",
+            ));
+        }
+        want *= 2;
+    }
+}
+
 /// Writes `values` into every `stride`-th element of `dst` from `first`.
 fn fill(dst: &mut [f32], first: usize, stride: usize, values: impl Iterator<Item = f32>) {
     for (d, v) in dst.iter_mut().skip(first).step_by(stride).zip(values) {
@@ -373,40 +446,78 @@ pub fn check_output(path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Refuses an output that is one of `inputs`: the same file by device and
-/// inode, so a symbolic link or a hard link to an input is refused as the
-/// input itself is (names are not compared: `a/../b` and `b` are one file,
-/// and two names of one inode are too). An output that does not exist yet
-/// is no input. Every command that writes files calls this before it
-/// writes, with everything it reads.
-pub fn not_an_input<'a>(output: &Path, inputs: impl IntoIterator<Item = &'a Path>) -> Result<()> {
-    for input in inputs {
-        if same_file(output, input) {
-            return Err(Error::Usage(format!(
+/// The identity of an existing file, links followed: its device and
+/// inode (elsewhere than Unix, its canonical path). Two paths name one
+/// file exactly when their identities are equal, whatever their spelling:
+/// symbolic links, hard links, `a/../b` and `b` alike.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct FileId(#[cfg(unix)] (u64, u64), #[cfg(not(unix))] PathBuf);
+
+impl FileId {
+    /// The identity of `path`, `None` if it does not exist (or cannot be
+    /// looked at).
+    pub fn of(path: &Path) -> Option<FileId> {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::MetadataExt;
+            let m = std::fs::metadata(path).ok()?;
+            Some(FileId((m.dev(), m.ino())))
+        }
+        #[cfg(not(unix))]
+        {
+            path.canonicalize().ok().map(FileId)
+        }
+    }
+}
+
+/// A command's inputs by [`FileId`]: the one check that an output (or an
+/// output folder) is none of them. Built once, it answers in constant time
+/// per output, so a folder comparison of thousands of images looks each
+/// file up once.
+#[derive(Clone, Debug, Default)]
+pub struct Inputs {
+    by_id: std::collections::HashMap<FileId, PathBuf>,
+}
+
+impl Inputs {
+    /// The inputs among `paths` that exist (a missing one cannot be
+    /// overwritten); of several names of one file the first is kept.
+    pub fn new<'a>(paths: impl IntoIterator<Item = &'a Path>) -> Inputs {
+        let mut by_id = std::collections::HashMap::new();
+        for path in paths {
+            if let Some(id) = FileId::of(path) {
+                by_id.entry(id).or_insert_with(|| path.to_path_buf());
+            }
+        }
+        Inputs { by_id }
+    }
+
+    /// The input that `path` is (the same file, through any link), if any.
+    pub fn find(&self, path: &Path) -> Option<&Path> {
+        self.by_id.get(&FileId::of(path)?).map(PathBuf::as_path)
+    }
+
+    /// Refuses `output` if it is one of the inputs.
+    pub fn check(&self, output: &Path) -> Result<()> {
+        match self.find(output) {
+            Some(input) => Err(Error::Usage(format!(
                 "{}: the output would overwrite the input {}",
                 output.display(),
                 input.display()
-            )));
+            ))),
+            None => Ok(()),
         }
     }
-    Ok(())
 }
 
-/// True if `a` and `b` both exist and are one file (links followed).
-fn same_file(a: &Path, b: &Path) -> bool {
-    let (Ok(x), Ok(y)) = (std::fs::metadata(a), std::fs::metadata(b)) else {
-        return false;
-    };
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::MetadataExt;
-        x.dev() == y.dev() && x.ino() == y.ino()
-    }
-    #[cfg(not(unix))]
-    {
-        let _ = (x, y);
-        matches!((a.canonicalize(), b.canonicalize()), (Ok(x), Ok(y)) if x == y)
-    }
+/// Refuses an output that is one of `inputs`: the same file by device and
+/// inode ([`FileId`]), so a symbolic link or a hard link to an input is
+/// refused as the input itself is (names are not compared: `a/../b` and
+/// `b` are one file, and two names of one inode are too). An output that
+/// does not exist yet is no input. Every command that writes files calls
+/// this (or [`Inputs::check`]) before it writes, with everything it reads.
+pub fn not_an_input<'a>(output: &Path, inputs: impl IntoIterator<Item = &'a Path>) -> Result<()> {
+    Inputs::new(inputs).check(output)
 }
 
 /// A file that refuses further writes once the process was asked to
@@ -417,6 +528,12 @@ pub(crate) struct Abandonable<'f>(&'f mut std::fs::File);
 impl std::io::Seek for Abandonable<'_> {
     fn seek(&mut self, to: std::io::SeekFrom) -> std::io::Result<u64> {
         self.0.seek(to)
+    }
+}
+
+impl std::io::Read for Abandonable<'_> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        self.0.read(buf)
     }
 }
 
@@ -490,4 +607,39 @@ pub(crate) fn write_atomic(
     }
     tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_exr_is_the_same_bytes_every_time_it_is_written() {
+        let mut film = Film::new(3, 2);
+        film.set(1, 1, [0.25, 0.5, 2.0], 1.0);
+        let attributes: Vec<(String, String)> = (0..6)
+            .map(|i| (format!("phongref:key{}", 5 - i), format!("value {i}")))
+            .collect();
+        let d = tempfile::tempdir().unwrap();
+        let first = d.path().join("first.exr");
+        film.write_exr(&first, &attributes).unwrap();
+        // Six attributes in hash-map order would come out in one of 720
+        // orders; every write must give the first one's bytes.
+        for k in 0..8 {
+            let again = d.path().join(format!("{k}.exr"));
+            film.write_exr(&again, &attributes).unwrap();
+            assert_eq!(
+                std::fs::read(&again).unwrap(),
+                std::fs::read(&first).unwrap()
+            );
+        }
+        assert_eq!(Film::read_exr(&first).unwrap().rgb, film.rgb);
+        let read = Film::read_exr_attributes(&first).unwrap();
+        for (k, v) in &attributes {
+            assert_eq!(read.get(k), Some(v));
+        }
+        let mut not_exr = *b"not an EXR header";
+        assert_eq!(sorted_exr_attributes(&mut not_exr), None);
+        assert_eq!(&not_exr, b"not an EXR header");
+    }
 }

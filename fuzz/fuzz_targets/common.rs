@@ -64,7 +64,11 @@ pub fn check_error(e: &phongref::Error) {
             at.file.clone()
         }
         phongref::Error::Io { path, .. } => Some(path.clone()),
-        _ => None,
+        phongref::Error::Usage(_)
+        | phongref::Error::Memory(_)
+        | phongref::Error::Cancelled
+        | phongref::Error::Gpu(_)
+        | phongref::Error::Internal(_) => None,
     };
     let file = file.unwrap_or_else(|| panic!("the error names no file: {msg}"));
     assert!(msg.contains(&*file.display().to_string()), "{msg}");

@@ -3,16 +3,24 @@
 use std::time::Instant;
 
 use phongref::geometry::Geometry;
-use phongref::pipeline::exr_attributes;
 use phongref::raster::{Mode, Rasterizer, TimedFrames};
 use phongref::scene::Scene;
 use phongref::{Error, Result};
 
-use super::args::{self, RasterArgs};
+use super::args::{self, BackendArg, RasterArgs};
 use super::output::{self, Progress};
 
-/// Draws the frames, writes the EXR (and PNG) and prints the summary.
+/// Draws the frames, writes the EXR (and PNG) and prints the summary; on
+/// the GPU with `--backend wgpu`.
 pub fn run(args: RasterArgs) -> Result<()> {
+    if args.backend == BackendArg::Wgpu {
+        return super::raster_gpu::run(args);
+    }
+    if args.adapter.is_some() {
+        return Err(Error::Usage(
+            "--adapter chooses a GPU: it needs --backend wgpu".into(),
+        ));
+    }
     let mode: Mode = args.mode.into();
     let (exr, png) = output::image_paths(&args.scene, &args.out, &format!("-{mode}"))?;
     if args.repeat == 0 {
@@ -48,13 +56,15 @@ pub fn run(args: RasterArgs) -> Result<()> {
         "raster mode={mode} two_sided={} precision=f32 shadows=false",
         scene.render.two_sided
     );
-    timed
-        .film
-        .write_exr(&exr, &exr_attributes(&scene, &described))?;
-    if let Some(png) = &png {
-        timed.film.write_png(png, args.out.srgb)?;
-    }
-    output::warn_repairs(&timed.stats.repairs);
+    let paths = (exr.as_path(), png.as_deref());
+    output::write_images(
+        &timed.film,
+        &timed.stats.repairs,
+        &scene,
+        &described,
+        paths,
+        args.out.srgb,
+    )?;
     if args.explain {
         output::explain_peak(args.out.json);
     }

@@ -35,6 +35,8 @@ pub fn run(args: ReportArgs) -> Result<()> {
         output::explain(&report::reference_plan(&scene).explain(), false);
     }
     let config = report::Config {
+        lod_ratios: args.lod_ratios.clone(),
+        lod_floor: args.lod_floor,
         cancel: super::cancel_token().clone(),
         ..report::Config::new(args.quick)
     };
