@@ -413,18 +413,28 @@ impl Estimate {
     }
 
     /// What a GPU frame of `tris` triangles and `corners` vertices holds:
-    /// the scene's buffers three times over (see [`Estimate::raster_gpu`])
+    /// the scene's buffers three times over (see [`Estimate::raster_gpu`];
+    /// the first copy grown by doubling)
     /// and, per pixel, the colour target (16 B), the depth target (4 B),
     /// the read-back buffer (16 B) and its copy (16 B).
     #[cfg(feature = "gpu")]
     fn gpu_frame(&mut self, scene: &Scene, tris: u64, corners: u64) {
         use crate::gpu::buffers::{FACE_SIZE, VERTEX_SIZE};
-        let upload = times(grown(corners), VERTEX_SIZE)
-            .saturating_add(times(tris, FACE_SIZE))
-            .saturating_add(times(grown(tris.saturating_mul(3)), size_of::<u32>()));
+        // Vertices, faces and indices: byte vectors grown by pushes, then
+        // wgpu's staging copy and the device's, of the exact sizes.
+        let sizes = [
+            times(corners, VERTEX_SIZE),
+            times(tris, FACE_SIZE),
+            times(tris, 3 * size_of::<u32>()),
+        ];
+        let built = sizes
+            .iter()
+            .map(|&b| grown(b))
+            .fold(0u64, u64::saturating_add);
+        let exact = sizes.iter().fold(0u64, |s, &b| s.saturating_add(b));
         self.kept(
             format!("the GPU's buffers: {corners} vertices, {tris} triangles, three copies"),
-            upload.saturating_mul(3),
+            built.saturating_add(exact.saturating_mul(2)),
         );
         let per_pixel = 16 + 4 + 16 + 16;
         let pixels = Estimate::pixels(scene);
@@ -815,6 +825,37 @@ mod tests {
         assert!((render - 32.0).abs() < 0.1, "{render}");
         assert!((aovs - 96.0).abs() < 0.1, "{aovs}");
         assert!((raster - 52.0).abs() < 0.1, "{raster}");
+    }
+
+    /// The GPU figures of docs/rendering.md, "Memory".
+    #[cfg(feature = "gpu")]
+    #[test]
+    fn the_documented_gpu_costs() {
+        use crate::gpu::buffers::{FACE_SIZE, VERTEX_SIZE};
+        assert_eq!((VERTEX_SIZE, FACE_SIZE), (48, 32));
+        // 2^20 vertices and triangles: 48, 32 and 12 MiB of vertices,
+        // faces and indices, built in vectors grown to 64, 32 and 16 MiB,
+        // then two exact copies (wgpu's staging and the device's).
+        let (tris, corners) = (1u64 << 20, 1u64 << 20);
+        let scene = sphere_scene(2, true, (1024, 1024));
+        let mut e = Estimate::new("test");
+        e.gpu_frame(&scene, tris, corners);
+        let mib = 1u64 << 20;
+        assert_eq!(
+            e.parts[0].bytes,
+            (64 + 32 + 16) * mib + 2 * (48 + 32 + 12) * mib
+        );
+        // Within the documented 3 x (48 per vertex + 44 per triangle) and
+        // a third more for the growth.
+        let documented = 3 * (48 * corners + 44 * tris);
+        assert!((documented..documented * 4 / 3).contains(&e.parts[0].bytes));
+        assert_eq!(e.parts[1].bytes, 52 << 20);
+        // Per pixel at the peak of a frame: the targets, the film and the
+        // EXR's copy of it.
+        let pixels = (2048 * 2048) as f64;
+        let film = sphere_scene(2, true, (2048, 2048));
+        let per_pixel = (Estimate::raster_gpu(&film).peak() - PROGRAM) as f64 / pixels;
+        assert!((per_pixel - 84.0).abs() < 0.1, "{per_pixel}");
     }
 
     #[test]

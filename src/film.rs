@@ -613,6 +613,37 @@ pub(crate) fn write_atomic(
 mod tests {
     use super::*;
 
+    #[cfg(unix)]
+    #[test]
+    fn inputs_are_told_by_identity_not_by_name() {
+        let d = tempfile::tempdir().unwrap();
+        let p = |n: &str| d.path().join(n);
+        std::fs::write(p("a"), "a").unwrap();
+        std::fs::write(p("b"), "a").unwrap();
+        std::fs::hard_link(p("a"), p("hard")).unwrap();
+        std::os::unix::fs::symlink(p("a"), p("soft")).unwrap();
+        std::fs::create_dir(p("sub")).unwrap();
+        let inputs = Inputs::new([p("a").as_path(), p("missing").as_path()]);
+        for same in ["a", "hard", "soft", "sub/../a"] {
+            assert_eq!(inputs.find(&p(same)), Some(p("a").as_path()), "{same}");
+            let err = inputs.check(&p(same)).unwrap_err().to_string();
+            assert!(
+                err.ends_with(&format!(
+                    "the output would overwrite the input {}",
+                    p("a").display()
+                )),
+                "{err}"
+            );
+        }
+        // A copy is another file; a file that does not exist is no input.
+        for other in ["b", "missing", "sub"] {
+            assert!(inputs.check(&p(other)).is_ok(), "{other}");
+        }
+        assert_eq!(FileId::of(&p("hard")), FileId::of(&p("soft")));
+        assert_ne!(FileId::of(&p("a")), FileId::of(&p("b")));
+        assert!(not_an_input(&p("soft"), [p("hard").as_path()]).is_err());
+    }
+
     #[test]
     fn an_exr_is_the_same_bytes_every_time_it_is_written() {
         let mut film = Film::new(3, 2);
@@ -638,6 +669,15 @@ mod tests {
         for (k, v) in &attributes {
             assert_eq!(read.get(k), Some(v));
         }
+        // A header longer than the first prefix read back (4096 bytes).
+        let long = vec![("phongref:options".to_string(), "x".repeat(20_000))];
+        let big = d.path().join("big.exr");
+        film.write_exr(&big, &long).unwrap();
+        assert_eq!(
+            Film::read_exr_attributes(&big).unwrap()["phongref:options"],
+            long[0].1
+        );
+        assert_eq!(Film::read_exr(&big).unwrap().rgb, film.rgb);
         let mut not_exr = *b"not an EXR header";
         assert_eq!(sorted_exr_attributes(&mut not_exr), None);
         assert_eq!(&not_exr, b"not an EXR header");

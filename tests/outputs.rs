@@ -203,3 +203,45 @@ fn report_never_overwrites_its_scene_with_the_copy_it_keeps() {
         "only the link"
     );
 }
+
+#[test]
+fn folder_comparisons_and_corpus_renders_never_overwrite_an_input() {
+    let dir = folder();
+    let d = dir.path();
+    for sub in ["ref", "img"] {
+        std::fs::create_dir(d.join(sub)).unwrap();
+        std::fs::copy(d.join("a.png"), d.join(sub).join("a.png")).unwrap();
+    }
+    // A JUnit file that is a hard link to a compared image.
+    hard_link("img/a.png", "junit.xml", d);
+    let before = snapshot(&d.join("img"));
+    let out = phongref_in(d, &["compare", "ref", "img", "--junit", "junit.xml"]);
+    assert_refused(&out, "junit.xml", "img/a.png", &before);
+    // A heatmap folder that is a compared folder through a symbolic link.
+    symlink("ref", "maps", d);
+    let out = phongref_in(d, &["compare", "ref", "img", "--heatmap-dir", "maps"]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--heatmap-dir maps: the heatmaps would go among the images compared"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_dir(d.join("ref")).unwrap().count(),
+        1,
+        "ref/a.png alone"
+    );
+    // A corpus output that is a hard link to the scene's mesh: that scene
+    // fails (exit 2), the mesh unchanged.
+    std::fs::create_dir(d.join("out")).unwrap();
+    hard_link("m.obj", "out/s.exr", d);
+    let out = phongref_in(d, &["render", "s.toml", "--out-dir", "out", "--json"]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    let run = common::json_object(&out);
+    let why = run["failed"][0]["error"].as_str().unwrap_or_default();
+    assert!(
+        why.contains("out/s.exr: the output would overwrite the input") && why.contains("m.obj"),
+        "{run:?}"
+    );
+    assert_eq!(std::fs::read(d.join("m.obj")).unwrap(), TRIANGLE.as_bytes());
+}

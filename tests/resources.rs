@@ -493,3 +493,149 @@ fn sigint_stops_a_report_between_renders() {
     }
     assert!(!d.join("r/index.html").exists(), "the report finished");
 }
+
+// ---- main's other paths: the GPU backend, corpora, folder comparisons ----
+
+#[test]
+fn the_gpu_backend_and_a_corpus_scene_are_refused_for_memory_too() {
+    let huge = sphere().material("m").uv(4096, 8192);
+    let dir = temp_folder(&[
+        ("sphere.toml", &scene(320, 240, &[huge])),
+        ("small.toml", &scene(16, 12, &[sphere().material("m")])),
+    ]);
+    let d = dir.path();
+    // Refused from the scene, before any adapter is opened: no GPU needed.
+    let args = [
+        "raster",
+        "sphere.toml",
+        "--backend",
+        "wgpu",
+        "--mode",
+        "phong",
+        "-o",
+        "o.exr",
+    ];
+    let out = limited(d, 4096, &args);
+    assert_refused_for_memory(&out, "raster --backend wgpu", d);
+    let err = stderr(&out);
+    assert!(
+        err.contains("67092480 world triangles x 152 B") && err.contains("the GPU's buffers"),
+        "{err}"
+    );
+    // In a corpus the scene fails alone, the others render.
+    let args = [
+        "render",
+        "sphere.toml",
+        "small.toml",
+        "--tessellate",
+        "--out-dir",
+        "out",
+        "--json",
+    ];
+    let out = limited(d, 4096, &args);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    let run = common::json_object(&out);
+    assert_eq!(
+        run["rendered"],
+        serde_json::json!(["small.toml"]),
+        "{run:?}"
+    );
+    let failed = run["failed"].as_array().unwrap();
+    assert_eq!(failed.len(), 1, "{run:?}");
+    assert_eq!(failed[0]["scene"], "sphere.toml");
+    let why = failed[0]["error"].as_str().unwrap();
+    assert!(why.starts_with("render needs an estimated "), "{why}");
+    assert!(d.join("out/small.exr").is_file() && !d.join("out/sphere.exr").exists());
+}
+
+#[test]
+fn sigint_stops_a_corpus_render_and_keeps_the_previous_manifest() {
+    let dir = slow_scene("samples_per_pixel = 4294836225", 1);
+    let d = dir.path();
+    std::fs::copy(d.join("s.toml"), d.join("t.toml")).unwrap();
+    std::fs::create_dir(d.join("out")).unwrap();
+    std::fs::write(d.join("out/manifest.json"), "previous").unwrap();
+    let args = [
+        "render",
+        "s.toml",
+        "t.toml",
+        "--out-dir",
+        "out",
+        "--force",
+        "--pngs",
+    ];
+    let run = spawn_phongref_in(d, &args, &[]);
+    // Well into the first scene's render (its probe alone takes a second).
+    std::thread::sleep(std::time::Duration::from_secs(3));
+    let sent = std::time::Instant::now();
+    run.signal("INT");
+    let (status, err) = run.finish(20.0);
+    assert_eq!(status.code(), Some(130), "{err}");
+    assert!(err.contains("phongref: stopped by SIGINT"), "{err}");
+    assert!(sent.elapsed().as_secs() < 10, "{:?}", sent.elapsed());
+    assert_eq!(temporary_files(&d.join("out")), Vec::<String>::new());
+    let manifest = std::fs::read(d.join("out/manifest.json")).unwrap();
+    assert_eq!(manifest, b"previous", "a manifest was written");
+    let written: Vec<_> = std::fs::read_dir(d.join("out")).unwrap().collect();
+    assert_eq!(written.len(), 1, "only the previous manifest: {written:?}");
+}
+
+#[cfg(feature = "gpu")]
+#[test]
+fn sigint_stops_the_gpu_rasterizer_between_frames() {
+    if common::gpu::gpu("sigint_stops_the_gpu_rasterizer_between_frames").is_none() {
+        return;
+    }
+    let dir = slow_scene("shadows = true", 4);
+    let d = dir.path();
+    let args = [
+        "raster",
+        "s.toml",
+        "--backend",
+        "wgpu",
+        "--mode",
+        "phong",
+        "--repeat",
+        "100000000",
+        "-o",
+        "o.exr",
+    ];
+    let mut run = spawn_phongref_in(d, &args, &[]);
+    assert!(
+        run.wait_for_line("phongref: progress: ", 60.0),
+        "{:?}",
+        run.stderr
+    );
+    let sent = std::time::Instant::now();
+    run.signal("INT");
+    let (status, err) = run.finish(20.0);
+    assert_stopped(status, &err, 130, d);
+    assert!(sent.elapsed().as_secs() < 5, "{:?}", sent.elapsed());
+}
+
+#[test]
+fn a_signal_while_a_folder_comparison_writes_removes_the_temporary_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for (folder, value) in [("ref", 0.5), ("img", 0.25)] {
+        std::fs::create_dir(d.join(folder)).unwrap();
+        let mut film = phongref::Film::new(8, 6);
+        film.set(3, 2, [value, value, value], 1.0);
+        film.write_png(&d.join(folder).join("a.png"), false)
+            .unwrap();
+    }
+    std::fs::create_dir(d.join("h")).unwrap();
+    std::fs::write(d.join("h/a.png"), "previous").unwrap();
+    let args = ["compare", "ref", "img", "--heatmap-dir", "h"];
+    let pause = [("PHONGREF_TEST_PAUSE_BEFORE_RENAME_MS", "30000")];
+    let run = spawn_phongref_in(d, &args, &pause);
+    wait_until("the heatmap's temporary file", || {
+        !temporary_files(&d.join("h")).is_empty()
+    });
+    run.signal("TERM");
+    let (status, err) = run.finish(20.0);
+    assert_eq!(status.code(), Some(143), "{err}");
+    assert!(err.contains("phongref: stopped by SIGTERM"), "{err}");
+    assert_eq!(temporary_files(&d.join("h")), Vec::<String>::new());
+    assert_eq!(std::fs::read(d.join("h/a.png")).unwrap(), b"previous");
+}
