@@ -102,7 +102,8 @@ def render(
     `phongref render` writes. None keeps the scene's setting. With
     `return_stats`, also the dict `render --json` prints (render_s,
     primary_rays, shadow_rays, mrays, threads, ...). Runs without the GIL;
-    Ctrl-C raises KeyboardInterrupt."""
+    Ctrl-C stops it and raises KeyboardInterrupt; work that cannot fit in
+    memory raises MemoryError before it allocates."""
 
 def raster(
     scene: Scene,
@@ -112,7 +113,8 @@ def raster(
     threads: Optional[int] = None,
 ) -> _Image:
     """The CPU rasterizer in a shading mode: bit for bit the EXR
-    `phongref raster` writes."""
+    `phongref raster` writes. Ctrl-C stops it (KeyboardInterrupt); work
+    that cannot fit in memory raises MemoryError."""
 
 def compare(
     reference: _ImageLike,
@@ -135,7 +137,8 @@ def compare(
 ) -> Dict[str, Any]:
     """`phongref compare --json` as a dict (an infinite PSNR is
     float('inf')): rmse, mae, max_abs, max_at, psnr, mean_rel, flip_mean,
-    pixels, over_fail, over_warn, verdict."""
+    pixels, over_fail, over_warn, verdict. A `heatmap` that is one of the
+    images or the mask (through any link) raises ValueError."""
 
 def read_image(path: Union[str, "os.PathLike[str]"], *, srgb: bool = False) -> _Image:
     """An EXR or PNG as (H, W, 4) float32 (coverage 1 where the file has

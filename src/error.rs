@@ -54,6 +54,16 @@ pub enum Error {
     /// overwrite an input.
     #[error("{0}")]
     Usage(String),
+    /// The work would need more memory than the process may have (the
+    /// least of the system's available memory, the cgroup's and
+    /// `RLIMIT_AS`): refused before it allocates, the estimate in the
+    /// message ([`crate::budget`]).
+    #[error("{0}")]
+    Memory(String),
+    /// The work was cancelled through its [`crate::Cancel`] token (in the
+    /// command line: SIGINT or SIGTERM); nothing was written.
+    #[error("cancelled")]
+    Cancelled,
     /// No GPU can run the wgpu backend (no adapter, none of the name asked
     /// for, a colour format it cannot render into, a mesh beyond its
     /// limits), or the GPU reported an error; the message says what to do.

@@ -105,20 +105,20 @@ impl Film {
                 AttributeValue::Text(Text::from(v.as_str())),
             );
         }
-        let mut bytes = std::io::Cursor::new(Vec::new());
-        image
-            .write()
-            .non_parallel()
-            .to_buffered(&mut bytes)
-            .map_err(|e| crate::Error::Internal(format!("cannot encode the EXR: {e}")))?;
-        let mut bytes = bytes.into_inner();
-        // The exr crate writes text attributes in hash-map order, which
-        // differs from run to run; sorted, one image always writes the same
-        // bytes (a corpus's shards and its whole render agree byte for byte).
-        sorted_exr_attributes(&mut bytes).ok_or_else(|| {
-            crate::Error::Internal("the EXR encoder wrote a header phongref cannot read".into())
-        })?;
-        write_atomic(path, |file| file.write_all(&bytes))
+        write_atomic(path, |file| {
+            image
+                .write()
+                .non_parallel()
+                .to_buffered(&mut *file)
+                .map_err(|e| std::io::Error::other(format!("cannot encode the EXR: {e}")))?;
+            file.flush()?;
+            // The exr crate writes text attributes in hash-map order, which
+            // differs from run to run; sorted, one image always writes the
+            // same bytes (a corpus's shards and its whole render agree byte
+            // for byte). Sorted in the file, so the encoded image is never
+            // held in memory beside the film (`crate::budget`).
+            sort_exr_header_in_place(file.get_mut())
+        })
     }
 
     /// Writes an 8-bit RGB PNG: `floor(255 * clamp(v, 0, 1) + 0.5)`, or the
@@ -133,10 +133,40 @@ impl Film {
         })
     }
 
+    /// The size of an EXR's first layer (the one phongref reads), from its
+    /// header alone; refused when any layer (all are decoded) declares
+    /// more than [`crate::scene::MAX_PIXELS`].
+    pub fn exr_size(path: &Path) -> Result<(u32, u32)> {
+        let meta = exr::meta::MetaData::read_from_file(path, false)
+            .map_err(|e| Error::in_file(path, format!("cannot read the EXR: {e}")))?;
+        let mut first = None;
+        for header in &meta.headers {
+            let size = header.layer_size;
+            let wh = checked_size(path, size.width() as u64, size.height() as u64)?;
+            first.get_or_insert(wh);
+        }
+        first.ok_or_else(|| Error::in_file(path, "the EXR has no layers"))
+    }
+
+    /// The size a PNG (or another format the reader knows) declares, from
+    /// its header alone; refused beyond [`crate::scene::MAX_PIXELS`].
+    pub fn png_size(path: &Path) -> Result<(u32, u32)> {
+        let mut reader = image::ImageReader::open(path).map_err(|e| Error::io(path, e))?;
+        // The header alone; the decoder's own limits apply to the decode.
+        reader.no_limits();
+        let (w, h) = reader
+            .into_dimensions()
+            .map_err(|e| Error::in_file(path, format!("cannot read the image: {e}")))?;
+        checked_size(path, w.into(), h.into())
+    }
+
     /// Reads an EXR written by phongref or any tool: R, G, B (missing ones
-    /// read 0) and A (missing reads 1).
+    /// read 0) and A (missing reads 1). Its declared size is checked first
+    /// ([`Film::exr_size`]), so a huge one is refused before any pixel is
+    /// allocated.
     pub fn read_exr(path: &Path) -> Result<Film> {
         use exr::prelude::*;
+        Film::exr_size(path)?;
         let image = read_all_flat_layers_from_file(path)
             .map_err(|e| crate::error::Error::in_file(path, format!("cannot read the EXR: {e}")))?;
         let layer = image
@@ -193,9 +223,11 @@ impl Film {
         Ok(out)
     }
 
-    /// Reads a PNG (any bit depth, alpha ignored) as value / max, decoding
-    /// the sRGB curve when `srgb`. Coverage reads 1.
+    /// Reads a PNG (any bit depth, grey or colour, alpha ignored) as
+    /// value / max, decoding the sRGB curve when `srgb`. Coverage reads 1.
+    /// Its declared size is checked first ([`Film::png_size`]).
     pub fn read_png(path: &Path, srgb: bool) -> Result<Film> {
+        Film::png_size(path)?;
         let img = image::open(path)
             .map_err(|e| Error::in_file(path, format!("cannot read the image: {e}")))?;
         let rgb = img.to_rgb32f();
@@ -280,6 +312,22 @@ impl Repairs {
     }
 }
 
+/// `(w, h)` if an image of that size may be read: at least one pixel, at
+/// most [`crate::scene::MAX_PIXELS`].
+fn checked_size(path: &Path, w: u64, h: u64) -> Result<(u32, u32)> {
+    let max = crate::scene::MAX_PIXELS;
+    if w == 0 || h == 0 {
+        return Err(Error::in_file(path, "the image has no pixels"));
+    }
+    if w.saturating_mul(h) > max {
+        return Err(Error::in_file(
+            path,
+            format!("the image declares {w} x {h} pixels, more than the {max} phongref reads"),
+        ));
+    }
+    Ok((w as u32, h as u32))
+}
+
 /// Sorts the attributes of the EXR header at the start of `bytes` by name,
 /// in place; `None` (and `bytes` untouched) for a multi-part file or a
 /// header that does not end within `bytes`.
@@ -319,6 +367,31 @@ fn sorted_exr_attributes(bytes: &mut [u8]) -> Option<()> {
         .collect();
     bytes[start..at].copy_from_slice(&sorted);
     Some(())
+}
+
+/// Sorts the attributes of the EXR header at the start of `file`
+/// ([`sorted_exr_attributes`]) where it lies: a sorted header has the
+/// same length, so the offsets after it stay true. Reads a growing prefix
+/// until the header ends within it.
+fn sort_exr_header_in_place(file: &mut Abandonable) -> std::io::Result<()> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut want = 4096u64;
+    loop {
+        let mut head = Vec::new();
+        file.seek(SeekFrom::Start(0))?;
+        (&mut *file).take(want).read_to_end(&mut head)?;
+        if sorted_exr_attributes(&mut head).is_some() {
+            file.seek(SeekFrom::Start(0))?;
+            file.write_all(&head)?;
+            return file.flush();
+        }
+        if (head.len() as u64) < want {
+            return Err(std::io::Error::other(
+                "the EXR encoder wrote a header phongref cannot read",
+            ));
+        }
+        want *= 2;
+    }
 }
 
 /// Writes `values` into every `stride`-th element of `dst` from `first`.
@@ -373,12 +446,134 @@ pub fn check_output(path: &Path) -> Result<()> {
     Ok(())
 }
 
+/// The identity of an existing file, links followed: its device and
+/// inode (elsewhere than Unix, its canonical path). Two paths name one
+/// file exactly when their identities are equal, whatever their spelling:
+/// symbolic links, hard links, `a/../b` and `b` alike.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct FileId(#[cfg(unix)] (u64, u64), #[cfg(not(unix))] PathBuf);
+
+impl FileId {
+    /// The identity of `path`, `None` if it does not exist (or cannot be
+    /// looked at).
+    pub fn of(path: &Path) -> Option<FileId> {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::MetadataExt;
+            let m = std::fs::metadata(path).ok()?;
+            Some(FileId((m.dev(), m.ino())))
+        }
+        #[cfg(not(unix))]
+        {
+            path.canonicalize().ok().map(FileId)
+        }
+    }
+}
+
+/// A command's inputs by [`FileId`]: the one check that an output (or an
+/// output folder) is none of them. Built once, it answers in constant time
+/// per output, so a folder comparison of thousands of images looks each
+/// file up once.
+#[derive(Clone, Debug, Default)]
+pub struct Inputs {
+    by_id: std::collections::HashMap<FileId, PathBuf>,
+}
+
+impl Inputs {
+    /// The inputs among `paths` that exist (a missing one cannot be
+    /// overwritten); of several names of one file the first is kept.
+    pub fn new<'a>(paths: impl IntoIterator<Item = &'a Path>) -> Inputs {
+        let mut by_id = std::collections::HashMap::new();
+        for path in paths {
+            if let Some(id) = FileId::of(path) {
+                by_id.entry(id).or_insert_with(|| path.to_path_buf());
+            }
+        }
+        Inputs { by_id }
+    }
+
+    /// The input that `path` is (the same file, through any link), if any.
+    pub fn find(&self, path: &Path) -> Option<&Path> {
+        self.by_id.get(&FileId::of(path)?).map(PathBuf::as_path)
+    }
+
+    /// Refuses `output` if it is one of the inputs.
+    pub fn check(&self, output: &Path) -> Result<()> {
+        match self.find(output) {
+            Some(input) => Err(Error::Usage(format!(
+                "{}: the output would overwrite the input {}",
+                output.display(),
+                input.display()
+            ))),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Refuses an output that is one of `inputs`: the same file by device and
+/// inode ([`FileId`]), so a symbolic link or a hard link to an input is
+/// refused as the input itself is (names are not compared: `a/../b` and
+/// `b` are one file, and two names of one inode are too). An output that
+/// does not exist yet is no input. Every command that writes files calls
+/// this (or [`Inputs::check`]) before it writes, with everything it reads.
+pub fn not_an_input<'a>(output: &Path, inputs: impl IntoIterator<Item = &'a Path>) -> Result<()> {
+    Inputs::new(inputs).check(output)
+}
+
+/// A file that refuses further writes once the process was asked to
+/// terminate ([`crate::os::termination_requested`]): a write under way
+/// gives up within one buffer's worth of bytes.
+pub(crate) struct Abandonable<'f>(&'f mut std::fs::File);
+
+impl std::io::Seek for Abandonable<'_> {
+    fn seek(&mut self, to: std::io::SeekFrom) -> std::io::Result<u64> {
+        self.0.seek(to)
+    }
+}
+
+impl std::io::Read for Abandonable<'_> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        self.0.read(buf)
+    }
+}
+
+impl std::io::Write for Abandonable<'_> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        if crate::os::termination_requested() {
+            // Not `Interrupted`: `write_all` would retry that.
+            return Err(std::io::Error::other("cancelled by a termination signal"));
+        }
+        self.0.write(buf)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.0.flush()
+    }
+}
+
+/// Test hook: `PHONGREF_TEST_PAUSE_BEFORE_RENAME_MS` holds every finished
+/// write that long before its rename (waking early on a termination
+/// signal), so that tests can signal a process while it writes.
+fn test_pause() {
+    let Some(ms) = std::env::var("PHONGREF_TEST_PAUSE_BEFORE_RENAME_MS")
+        .ok()
+        .and_then(|v| v.parse::<u64>().ok())
+    else {
+        return;
+    };
+    let until = std::time::Instant::now() + std::time::Duration::from_millis(ms);
+    while std::time::Instant::now() < until && !crate::os::termination_requested() {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+}
+
 /// Writes through `write` to a temporary file next to `path`, then renames it
 /// over `path`. On any error the temporary file is removed and `path` is
-/// untouched.
+/// untouched; likewise when the process receives a termination signal it
+/// watches ([`crate::os::cancel_on_termination`]) before the rename, which
+/// gives [`Error::Cancelled`].
 pub(crate) fn write_atomic(
     path: &Path,
-    write: impl FnOnce(&mut std::io::BufWriter<&mut std::fs::File>) -> std::io::Result<()>,
+    write: impl FnOnce(&mut std::io::BufWriter<Abandonable>) -> std::io::Result<()>,
 ) -> Result<()> {
     check_output(path)?;
     let dir: PathBuf = match path.parent() {
@@ -390,10 +585,18 @@ pub(crate) fn write_atomic(
         .prefix(".phongref-")
         .tempfile_in(&dir)
         .map_err(|e| Error::io(path, e))?;
+    let cancelled = || crate::os::termination_requested();
     {
-        let mut buf = std::io::BufWriter::new(tmp.as_file_mut());
-        write(&mut buf).map_err(|e| Error::io(path, e))?;
-        buf.flush().map_err(|e| Error::io(path, e))?;
+        let mut buf = std::io::BufWriter::new(Abandonable(tmp.as_file_mut()));
+        let written = write(&mut buf).and_then(|()| buf.flush());
+        if cancelled() {
+            return Err(Error::Cancelled);
+        }
+        written.map_err(|e| Error::io(path, e))?;
+    }
+    test_pause();
+    if cancelled() {
+        return Err(Error::Cancelled);
     }
     // Temporary files are created private (0600); outputs are ordinary files.
     #[cfg(unix)]
@@ -409,6 +612,37 @@ pub(crate) fn write_atomic(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[cfg(unix)]
+    #[test]
+    fn inputs_are_told_by_identity_not_by_name() {
+        let d = tempfile::tempdir().unwrap();
+        let p = |n: &str| d.path().join(n);
+        std::fs::write(p("a"), "a").unwrap();
+        std::fs::write(p("b"), "a").unwrap();
+        std::fs::hard_link(p("a"), p("hard")).unwrap();
+        std::os::unix::fs::symlink(p("a"), p("soft")).unwrap();
+        std::fs::create_dir(p("sub")).unwrap();
+        let inputs = Inputs::new([p("a").as_path(), p("missing").as_path()]);
+        for same in ["a", "hard", "soft", "sub/../a"] {
+            assert_eq!(inputs.find(&p(same)), Some(p("a").as_path()), "{same}");
+            let err = inputs.check(&p(same)).unwrap_err().to_string();
+            assert!(
+                err.ends_with(&format!(
+                    "the output would overwrite the input {}",
+                    p("a").display()
+                )),
+                "{err}"
+            );
+        }
+        // A copy is another file; a file that does not exist is no input.
+        for other in ["b", "missing", "sub"] {
+            assert!(inputs.check(&p(other)).is_ok(), "{other}");
+        }
+        assert_eq!(FileId::of(&p("hard")), FileId::of(&p("soft")));
+        assert_ne!(FileId::of(&p("a")), FileId::of(&p("b")));
+        assert!(not_an_input(&p("soft"), [p("hard").as_path()]).is_err());
+    }
 
     #[test]
     fn an_exr_is_the_same_bytes_every_time_it_is_written() {
@@ -435,6 +669,15 @@ mod tests {
         for (k, v) in &attributes {
             assert_eq!(read.get(k), Some(v));
         }
+        // A header longer than the first prefix read back (4096 bytes).
+        let long = vec![("phongref:options".to_string(), "x".repeat(20_000))];
+        let big = d.path().join("big.exr");
+        film.write_exr(&big, &long).unwrap();
+        assert_eq!(
+            Film::read_exr_attributes(&big).unwrap()["phongref:options"],
+            long[0].1
+        );
+        assert_eq!(Film::read_exr(&big).unwrap().rgb, film.rgb);
         let mut not_exr = *b"not an EXR header";
         assert_eq!(sorted_exr_attributes(&mut not_exr), None);
         assert_eq!(&not_exr, b"not an EXR header");

@@ -1,4 +1,4 @@
-//! What both fuzz targets share: a scratch folder and the render check.
+//! What the fuzz targets share: a scratch folder and the render check.
 
 use std::path::PathBuf;
 
@@ -64,7 +64,11 @@ pub fn check_error(e: &phongref::Error) {
             at.file.clone()
         }
         phongref::Error::Io { path, .. } => Some(path.clone()),
-        phongref::Error::Usage(_) | phongref::Error::Gpu(_) | phongref::Error::Internal(_) => None,
+        phongref::Error::Usage(_)
+        | phongref::Error::Memory(_)
+        | phongref::Error::Cancelled
+        | phongref::Error::Gpu(_)
+        | phongref::Error::Internal(_) => None,
     };
     let file = file.unwrap_or_else(|| panic!("the error names no file: {msg}"));
     assert!(msg.contains(&*file.display().to_string()), "{msg}");

@@ -1,6 +1,6 @@
 //! `phongref.compare`: the oracle, `phongref compare --json` as a dict.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
@@ -28,7 +28,8 @@ use phongref::oracle::{self, IdiffOptions, Limit, Mask};
 /// such as {"rmse": 0.01}, or "METRIC=VALUE" strings) and `fail_below`
 /// ({"psnr": 40}). `flip_ppd`: FLIP's pixels per degree. `heatmap`: a PNG
 /// path for the per-pixel error map, scaled to `heatmap_max` (default:
-/// the largest error).
+/// the largest error); it may not be one of the images or the mask
+/// (through whatever link: ValueError).
 ///
 /// The verdict is in the dict; nothing is raised for a FAILURE. Bad
 /// arguments raise ValueError, unreadable images InputError or OSError.
@@ -55,7 +56,15 @@ pub fn compare<'py>(
     heatmap_max: Option<f64>,
 ) -> PyResult<Bound<'py, PyAny>> {
     if let Some(h) = &heatmap {
-        phongref::film::check_output(h).map_err(|e| to_py(py, e, Origin::Other))?;
+        let mut inputs: Vec<&Path> = [&reference, &image]
+            .iter()
+            .filter_map(|a| a.path())
+            .collect();
+        let mask_file = mask.as_ref().and_then(mask_path);
+        inputs.extend(mask_file.as_deref());
+        phongref::film::check_output(h)
+            .and_then(|()| phongref::film::not_an_input(h, inputs))
+            .map_err(|e| to_py(py, e, Origin::Other))?;
     }
     if let Some(v) = heatmap_max.filter(|v| !(v.is_finite() && *v > 0.0)) {
         return Err(value_error(format!("heatmap_max must be > 0, not {v}")));
@@ -90,6 +99,13 @@ pub fn compare<'py>(
     })?
     .map_err(|e| to_py(py, e, Origin::Other))?;
     json::to_py(py, &oracle::json(&metrics), NonFinite::Floats)
+}
+
+/// The file a `mask` argument names, if it names one (not a mask word).
+fn mask_path(mask: &Bound<'_, PyAny>) -> Option<PathBuf> {
+    let path: PathBuf = mask.extract().ok()?;
+    let word = path.to_str().unwrap_or_default();
+    (word != "coverage" && Mask::interior_named(word).is_none()).then_some(path)
 }
 
 /// The `mask` argument: see [`compare`].

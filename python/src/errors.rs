@@ -5,6 +5,8 @@
 //! | `Input` (a scene, mesh or image that cannot be used) | `SceneError` from the scene loaders, `InputError` elsewhere; both `ValueError`s with `file`, `line`, `key` and `message` |
 //! | `Usage` (an argument out of its range) | `ValueError` |
 //! | `Io` | `OSError` (its errno subclass: `FileNotFoundError`, ...) with `filename` |
+//! | `Memory` (work that cannot fit, refused before it allocates) | `MemoryError` |
+//! | `Cancelled` (Ctrl-C: the token [`crate::interrupt::run`] sets) | `KeyboardInterrupt` |
 //! | `Gpu`, `Internal` | `RuntimeError` |
 //!
 //! Under abi3 an exception class with fields cannot be a `#[pyclass]`, so
@@ -13,7 +15,9 @@
 
 use std::path::Path;
 
-use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
+use pyo3::exceptions::{
+    PyKeyboardInterrupt, PyMemoryError, PyOSError, PyRuntimeError, PyValueError,
+};
 use pyo3::prelude::*;
 
 pyo3::create_exception!(
@@ -67,6 +71,8 @@ pub fn to_py(py: Python<'_>, e: phongref::Error, origin: Origin) -> PyErr {
             ref source,
         } => os_error(path, source),
         phongref::Error::Usage(message) => PyValueError::new_err(message),
+        phongref::Error::Memory(_) => PyMemoryError::new_err(e.to_string()),
+        phongref::Error::Cancelled => PyKeyboardInterrupt::new_err(e.to_string()),
         phongref::Error::Gpu(_) | phongref::Error::Internal(_) => {
             PyRuntimeError::new_err(e.to_string())
         }

@@ -95,6 +95,14 @@ fn describe(ob: &Borrowed<'_, '_, PyAny>) -> String {
 }
 
 impl ImageArg<'_> {
+    /// The file, when one was given.
+    pub fn path(&self) -> Option<&std::path::Path> {
+        match self {
+            ImageArg::Path(path) => Some(path),
+            ImageArg::Array(_) => None,
+        }
+    }
+
     /// The film: read (`srgb` decodes a PNG's curve) or converted.
     pub fn film(&self, py: Python<'_>, srgb: bool, what: &str) -> PyResult<Film> {
         match self {

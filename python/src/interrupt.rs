@@ -9,41 +9,21 @@
 //! keeps the GIL free for other Python threads: each check re-takes it.
 
 use std::sync::mpsc::{self, RecvTimeoutError};
-use std::sync::Arc;
 use std::time::Duration;
 
+use phongref::Cancel;
 use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
-
-/// Whether the work checks its token: then an interrupted caller waits for
-/// it to stop, so no interrupted render keeps a core busy. STAND-IN: until
-/// the library's token is merged nothing checks it, and an interrupted
-/// render runs on to its end in the background, its result dropped.
-const STOPS_ON_CANCEL: bool = false;
-
-/// STAND-IN until the library's cancellation token is merged: set, but
-/// nothing checks it yet.
-#[derive(Default)]
-pub struct Cancel(std::sync::atomic::AtomicBool);
-
-impl Cancel {
-    /// A token not cancelled.
-    pub fn new() -> Cancel {
-        Cancel::default()
-    }
-    /// Asks the work to stop.
-    pub fn cancel(&self) {
-        self.0.store(true, std::sync::atomic::Ordering::Relaxed);
-    }
-}
 
 /// How often the waiting thread takes the GIL back to run signal handlers.
 pub const SIGNAL_CHECK: Duration = Duration::from_millis(50);
 
 /// Runs `job` with a fresh cancellation token on another thread, without
 /// the GIL; returns its result, or the exception a signal handler raised
-/// meanwhile, after cancelling the job (see [`STOPS_ON_CANCEL`]). A panic
-/// in the job resumes here (PyO3 raises it as `PanicException`).
+/// meanwhile, after cancelling the job and waiting for it to stop (within
+/// moments: the library checks the token between tiles, samples, light
+/// samples and frames), so no interrupted render keeps a core busy. A
+/// panic in the job resumes here (PyO3 raises it as `PanicException`).
 ///
 /// Signals are only delivered to Python's main thread: called from another
 /// thread, the job runs to its end.
@@ -51,9 +31,9 @@ pub fn run<T: Send + 'static>(
     py: Python<'_>,
     job: impl FnOnce(&Cancel) -> T + Send + 'static,
 ) -> PyResult<T> {
-    let cancel = Arc::new(Cancel::new());
+    let cancel = Cancel::new();
     let (tx, mut rx) = mpsc::channel();
-    let token = Arc::clone(&cancel);
+    let token = cancel.clone();
     let worker = std::thread::Builder::new()
         .name("phongref".into())
         .spawn(move || {
@@ -79,10 +59,9 @@ pub fn run<T: Send + 'static>(
             Err(RecvTimeoutError::Timeout) => {
                 if let Err(raised) = py.check_signals() {
                     cancel.cancel();
-                    if STOPS_ON_CANCEL {
-                        // Stops within moments; its result is thrown away.
-                        let _ = py.detach(move || worker.join());
-                    }
+                    // Its result (Error::Cancelled, or a finished image
+                    // when the signal came last) is thrown away.
+                    let _ = py.detach(move || worker.join());
                     return Err(raised);
                 }
             }

@@ -9,10 +9,11 @@ use pyo3::IntoPyObjectExt;
 
 use crate::errors::{to_py, value_error, Origin};
 use crate::image::to_array;
-use crate::interrupt::{self, Cancel};
+use crate::interrupt;
 use crate::json::{self, NonFinite};
 use crate::scene::Scene;
-use phongref::{Film, Mode, Precision, Prepared, Rasterizer, RenderOptions, RenderStats};
+use phongref::budget::Estimate;
+use phongref::{Cancel, Film, Mode, Precision, Prepared, Rasterizer, RenderOptions};
 
 /// What one render asks for beyond the scene: the command line's render
 /// flags.
@@ -43,8 +44,10 @@ struct Rendered {
 /// the dict `render --json` prints (`render_s`, `primary_rays`,
 /// `shadow_rays`, `mrays`, ...).
 ///
-/// The render runs without the GIL; Ctrl-C stops it and raises
-/// KeyboardInterrupt.
+/// The render runs without the GIL; Ctrl-C stops it (between tiles,
+/// samples and light samples) and raises KeyboardInterrupt. A render that
+/// cannot fit in memory raises MemoryError before anything large is
+/// allocated, as `phongref render` refuses it.
 #[pyfunction]
 #[pyo3(signature = (scene, *, spp=None, light_samples=None, shadows=None, precision="f64", threads=None, tessellate=false, return_stats=false))]
 #[allow(clippy::too_many_arguments)] // Python's keywords
@@ -91,13 +94,23 @@ pub fn render<'py>(
 }
 
 /// Builds the BVH and renders, on `request.threads` workers, as `phongref
-/// render` does.
+/// render` does: refused first when it cannot fit in memory
+/// (`Error::Memory`), stopped soon after `cancel` is set
+/// (`Error::Cancelled`).
 fn ray_cast(request: Request, cancel: &Cancel) -> phongref::Result<Rendered> {
     let threads = request.threads;
     let (rendered, threads) = phongref::threads::with_threads(threads, || {
+        let workers = rayon::current_num_threads();
+        Estimate::render(
+            &request.scene,
+            request.tessellate,
+            &request.options,
+            workers,
+        )
+        .check()?;
         let prepared = Prepared::from_scene(request.scene, request.tessellate, request.load_s);
         let start = Instant::now();
-        let (film, stats) = render_cancellable(&prepared, &request.options, cancel)?;
+        let (film, stats) = prepared.render_cancellable(&request.options, &|_| {}, cancel)?;
         Ok::<_, phongref::Error>((prepared, film, stats, start.elapsed().as_secs_f64()))
     })?;
     let (prepared, film, stats, render_s) = rendered?;
@@ -106,21 +119,13 @@ fn ray_cast(request: Request, cancel: &Cancel) -> phongref::Result<Rendered> {
     Ok(Rendered { film, summary })
 }
 
-/// The render, stopped soon after `cancel` is set.
-fn render_cancellable(
-    prepared: &Prepared,
-    options: &RenderOptions,
-    cancel: &Cancel,
-) -> phongref::Result<(Film, RenderStats)> {
-    let _ = cancel; // STAND-IN: see interrupt::Cancel
-    Ok(prepared.render(options, &|_| {}))
-}
-
 /// Rasterizes a scene in a shading mode ("flat", "gouraud" or "phong")
 /// with phongref's CPU rasterizer (`backend="cpu"`, the only one), as an
 /// (H, W, 4) float32 array like `render`'s: bit for bit the EXR `phongref
 /// raster` writes. Analytic spheres are drawn as their tessellation.
-/// Runs without the GIL.
+/// Runs without the GIL; Ctrl-C stops it between passes and raises
+/// KeyboardInterrupt. Work that cannot fit in memory raises MemoryError
+/// before anything large is allocated.
 #[pyfunction]
 #[pyo3(signature = (scene, mode="phong", backend="cpu", *, threads=None))]
 pub fn raster<'py>(
@@ -138,14 +143,16 @@ pub fn raster<'py>(
     }
     let threads = thread_count(threads)?;
     let scene = scene.scene.clone();
-    let (film, _) = interrupt::run(py, move |_cancel| {
+    let (drawn, _) = interrupt::run(py, move |cancel| {
         phongref::threads::with_threads(threads, || {
+            Estimate::raster(&scene).check()?;
             let geometry = phongref::geometry::Geometry::build(&scene, true);
-            Rasterizer::new(&scene, &geometry).draw(mode).0
+            Rasterizer::new(&scene, &geometry).draw_timed_cancellable(mode, 1, &|| {}, cancel)
         })
     })?
     .map_err(|e| to_py(py, e, Origin::Other))?;
-    Ok(to_array(py, film).into_any())
+    let timed = drawn.map_err(|e| to_py(py, e, Origin::Other))?;
+    Ok(to_array(py, timed.film).into_any())
 }
 
 fn parse_precision(name: &str) -> PyResult<Precision> {

@@ -1,6 +1,7 @@
 """compare() is `compare --json`, key for key and value for value."""
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -140,3 +141,24 @@ def test_an_unreadable_image_is_an_input_error(tmp_path):
     with pytest.raises(phongref.InputError, match="No such file") as caught:
         phongref.compare(tmp_path / "absent.exr", bad)
     assert caught.value.file == str(tmp_path / "absent.exr")
+
+
+def test_the_heatmap_never_overwrites_an_input(images, tmp_path):
+    """The heatmap may not be the reference, the image or the mask: not by
+    name, nor through a symbolic or a hard link (the same file)."""
+    before = {name: path.read_bytes() for name, path in images.items()}
+    (tmp_path / "soft.png").symlink_to(images["phong.png"])
+    os.link(images["mask.png"], tmp_path / "hard.png")
+    cases = [
+        (images["ref.exr"], {}),
+        (images["phong.png"], {}),
+        (tmp_path / "soft.png", {}),
+        (tmp_path / "hard.png", {"mask": images["mask.png"]}),
+    ]
+    for heatmap, keywords in cases:
+        with pytest.raises(ValueError, match="the output would overwrite the input"):
+            phongref.compare(images["ref.exr"], images["phong.png"], heatmap=heatmap, **keywords)
+    assert {name: path.read_bytes() for name, path in images.items()} == before
+    # A mask word is no file: "coverage" beside the images is written.
+    phongref.compare(images["ref.exr"], images["phong.png"], mask="coverage", heatmap=tmp_path / "h.png")
+    assert (tmp_path / "h.png").stat().st_size > 0

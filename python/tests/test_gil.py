@@ -78,3 +78,77 @@ def test_sigint_raises_keyboard_interrupt_within_a_second(tmp_path):
     latency = float(when) - sent
     print(f"KeyboardInterrupt {latency * 1e3:.0f} ms after SIGINT")
     assert 0 <= latency < 1.0
+
+
+def _child(code, timeout=60, limit_bytes=None):
+    """Runs Python `code` in a subprocess (under an address-space limit
+    when given); returns (returncode, stdout, stderr)."""
+    def limit():
+        if limit_bytes:
+            import resource
+
+            resource.setrlimit(resource.RLIMIT_AS, (limit_bytes, limit_bytes))
+
+    done = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        preexec_fn=limit,
+    )
+    return done.returncode, done.stdout, done.stderr
+
+
+def test_an_interrupted_render_stops_its_work(tmp_path):
+    """After KeyboardInterrupt the render's threads have stopped: the
+    process uses (almost) no CPU in the second that follows, where a
+    render left running in the background would use a core or two."""
+    scene = tmp_path / "long.toml"
+    scene.write_text(sphere_scene(width=320, height=240, spp=16, lights=AREA.format(n=1024)))
+    child = f"""
+        import os, signal, threading, time, phongref
+        scene = phongref.load_scene({str(scene)!r})
+        threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
+        try:
+            phongref.render(scene, threads=2)
+            print("finished")
+        except KeyboardInterrupt:
+            before = time.process_time()
+            time.sleep(1.0)
+            print("interrupted", time.process_time() - before)
+        """
+    code, out, err = _child(child)
+    assert code == 0, err
+    word, cpu = out.split()
+    assert word == "interrupted", out
+    assert float(cpu) < 0.2, f"{cpu} s of CPU in the second after the interrupt"
+
+
+def test_work_that_cannot_fit_is_a_memory_error(tmp_path):
+    """A sphere of 67 million triangles under a 4 GiB address-space limit:
+    render and raster raise MemoryError with the estimate, before they
+    allocate (no abort of the interpreter)."""
+    lights = ""
+    text = sphere_scene(lights=lights).replace(
+        "[[object]]", "[[object]]\ntessellation = { kind = \"uv\", stacks = 4096, slices = 8192 }", 1
+    )
+    scene = tmp_path / "huge.toml"
+    scene.write_text(text)
+    child = f"""
+        import phongref
+        scene = phongref.load_scene({str(scene)!r})
+        for call in (lambda: phongref.raster(scene, "gouraud"), lambda: phongref.render(scene, tessellate=True)):
+            try:
+                call()
+                print("rendered")
+            except MemoryError as e:
+                print("MemoryError", "_".join(str(e).split()[:4]))
+        """
+    code, out, err = _child(child, limit_bytes=4 << 30)
+    assert code == 0, err
+    assert out.split() == [
+        "MemoryError",
+        "raster_needs_an_estimated",
+        "MemoryError",
+        "render_needs_an_estimated",
+    ], out

@@ -1,6 +1,5 @@
 //! `phongref compare`: an image against a reference, idiff's way.
 
-use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -22,16 +21,26 @@ pub fn run(a: CompareArgs) -> Result<ExitCode> {
     }
     if let Some(h) = &a.heatmap {
         phongref::film::check_output(h)?;
+        let mask = a.mask.as_deref().map(Path::new);
+        let inputs = [Some(a.reference.as_path()), Some(a.image.as_path()), mask];
+        output::not_an_input(h, inputs.into_iter().flatten())?;
     }
     if let Some(v) = a.heatmap_max.filter(|v| !(v.is_finite() && *v > 0.0)) {
         return Err(Error::Usage(format!("--heatmap-max must be > 0, not {v}")));
     }
+    let images = [
+        (a.reference.as_path(), oracle::declared_size(&a.reference)?),
+        (a.image.as_path(), oracle::declared_size(&a.image)?),
+    ];
+    phongref::budget::Estimate::compare(&images).check()?;
     let reference = oracle::read_image(&a.reference, a.srgb)?;
     let image = oracle::read_image(&a.image, a.srgb)?;
     oracle::check_same_size(&reference, &name(&a.reference), &image, &name(&a.image))?;
     let options = options(&a, Some(&reference))?;
     let metrics = oracle::compare(&reference, &image, &options)?;
     if let Some(h) = &a.heatmap {
+        // A signal during the write removes its temporary file.
+        super::cancel_token();
         oracle::write_heatmap(h, &reference, &image, &options.mask, a.heatmap_max)?;
     }
     if a.json {
@@ -155,9 +164,11 @@ fn compare_folders(a: &CompareArgs) -> Result<ExitCode> {
         heatmap_max: a.heatmap_max,
     };
     check_folder_outputs(a, &pairs)?;
+    let cancel = super::cancel_token();
     let mut progress = SceneProgress::new(pairs.len(), a.json);
     let mut cases = Vec::with_capacity(pairs.len());
     for pair in &pairs {
+        cancel.check()?;
         progress.start(&pair.name);
         let case = compare_dir::compare_pair(pair, &a.reference, &a.image, &o);
         progress.done(&case.name, &case.verdict().to_string(), case.failed());
@@ -167,6 +178,7 @@ fn compare_folders(a: &CompareArgs) -> Result<ExitCode> {
         cases.push(case);
     }
     progress.finish();
+    cancel.check()?;
     if let Some(path) = &a.junit {
         junit::write_junit(path, &cases)?;
     }
@@ -183,41 +195,38 @@ fn compare_folders(a: &CompareArgs) -> Result<ExitCode> {
 }
 
 /// Refuses a heatmap folder that is one of the compared folders (a
-/// heatmap folder is not searched for images).
+/// heatmap folder is not searched for images), by the library's rule of
+/// outputs and inputs (the same folder through any link).
 fn check_heatmap_dir(a: &CompareArgs) -> Result<()> {
-    let canonical = |p: &Path| p.canonicalize().ok();
-    let Some(dir) = a.heatmap_dir.as_deref().filter(|d| canonical(d).is_some()) else {
+    let Some(dir) = a.heatmap_dir.as_deref() else {
         return Ok(());
     };
-    for folder in [&a.reference, &a.image] {
-        if canonical(dir) == canonical(folder) {
-            return Err(Error::Usage(format!(
-                "--heatmap-dir {}: the heatmaps would go among the images compared",
-                dir.display()
-            )));
-        }
+    let folders = phongref::film::Inputs::new([a.reference.as_path(), a.image.as_path()]);
+    if folders.find(dir).is_some() {
+        return Err(Error::Usage(format!(
+            "--heatmap-dir {}: the heatmaps would go among the images compared",
+            dir.display()
+        )));
     }
     Ok(())
 }
 
 /// Refuses a JUnit file or heatmap that would overwrite one of the images.
 fn check_folder_outputs(a: &CompareArgs, pairs: &[Pair]) -> Result<()> {
-    let canonical = |p: &Path| p.canonicalize().ok();
     let mut outputs: Vec<PathBuf> = a.junit.iter().cloned().collect();
     if let Some(dir) = &a.heatmap_dir {
         outputs.extend(pairs.iter().map(|p| dir.join(format!("{}.png", p.name))));
     }
     // One look-up per file: a corpus has thousands.
-    let inputs: HashMap<PathBuf, &Path> = pairs
-        .iter()
-        .flat_map(|p| p.reference.iter().chain(p.image.iter()))
-        .filter_map(|p| Some((canonical(p)?, p.as_path())))
-        .collect();
+    let inputs = phongref::film::Inputs::new(
+        pairs
+            .iter()
+            .flat_map(|p| p.reference.iter().chain(p.image.iter()))
+            .map(PathBuf::as_path),
+    );
     for out in &outputs {
         phongref::film::check_output(out)?;
-        if let Some(input) = canonical(out).and_then(|c| inputs.get(&c)) {
-            output::not_an_input(out, [*input])?;
-        }
+        inputs.check(out)?;
     }
     Ok(())
 }

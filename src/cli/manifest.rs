@@ -24,6 +24,8 @@ fn merge(a: MergeArgs) -> Result<()> {
         .map(|p| Manifest::read(p).map(|m| (p.clone(), m)))
         .collect::<Result<Vec<_>>>()?;
     let merged = corpus::merge(&manifests)?;
+    // A signal during the write removes its temporary file.
+    super::cancel_token();
     merged.write(&a.output)?;
     let dir = a.output.parent().unwrap_or(std::path::Path::new(""));
     let outputs: Vec<_> = merged.scenes.iter().flat_map(|e| &e.outputs).collect();

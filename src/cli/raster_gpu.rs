@@ -19,7 +19,6 @@ pub fn run(args: RasterArgs) -> Result<()> {
 
     use phongref::geometry::Geometry;
     use phongref::gpu::{Gpu, GpuRasterizer};
-    use phongref::pipeline::exr_attributes;
     use phongref::raster::Mode;
     use phongref::scene::Scene;
 
@@ -40,6 +39,7 @@ pub fn run(args: RasterArgs) -> Result<()> {
     let start = Instant::now();
     let (loaded, threads) = phongref::threads::with_threads(threads, || {
         let scene = Scene::load(&args.scene)?;
+        phongref::budget::Estimate::raster_gpu(&scene).check()?;
         for out in std::iter::once(exr.as_path()).chain(png.as_deref()) {
             output::not_an_input(out, scene.input_files())?;
         }
@@ -50,23 +50,27 @@ pub fn run(args: RasterArgs) -> Result<()> {
     let gpu = Gpu::new(args.adapter.as_deref())?;
     let rasterizer = GpuRasterizer::new(&gpu, &scene, &geometry)?;
     drop(geometry);
+    let cancel = super::cancel_token();
     rasterizer.prepare(mode)?;
     let load_s = start.elapsed().as_secs_f64();
     let progress = Progress::new(args.repeat as u64);
-    let frames = rasterizer.draw_timed(mode, args.repeat, &|| progress.inc(1))?;
+    let frames = rasterizer.draw_timed_cancellable(mode, args.repeat, &|| progress.inc(1), cancel);
     progress.finish();
+    let frames = frames?;
     let info = gpu.info();
     let described = format!(
         "raster backend=wgpu adapter={:?} mode={mode} two_sided={} precision=f32 shadows=false",
         info.name, scene.render.two_sided
     );
-    frames
-        .film
-        .write_exr(&exr, &exr_attributes(&scene, &described))?;
-    if let Some(png) = &png {
-        frames.film.write_png(png, args.out.srgb)?;
-    }
-    output::warn_repairs(&frames.stats.repairs);
+    let paths = (exr.as_path(), png.as_deref());
+    output::write_images(
+        &frames.film,
+        &frames.stats.repairs,
+        &scene,
+        &described,
+        paths,
+        args.out.srgb,
+    )?;
     if args.out.json {
         println!("{}", json(mode, &frames, load_s, threads, info));
     } else {

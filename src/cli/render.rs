@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use phongref::aov::AovSet;
 use phongref::corpus::{self, Shard};
-use phongref::pipeline::{exr_attributes, render_description, Prepared, RenderSummary};
+use phongref::pipeline::{render_description, Prepared, RenderSummary};
 use phongref::raycast::RenderOptions;
 use phongref::{Error, Result};
 
@@ -33,27 +33,38 @@ fn single(args: RenderArgs) -> Result<()> {
     let threads = args::threads(args.out.threads)?;
     let ((prepared, film, stats, render_s), threads) =
         phongref::threads::with_threads(threads, || -> Result<_> {
-            let prepared = Prepared::load(scene, args.tessellate)?;
+            let prepared = Prepared::load_for(scene, args.tessellate, &options)?;
             for out in std::iter::once(&exr).chain(png.iter()) {
                 output::not_an_input(out, prepared.scene.input_files())?;
             }
             if args.explain {
                 output::explain(&prepared.plan(&options).explain(), args.out.json);
             }
+            let cancel = super::cancel_token();
+            let explain = (args.explain, args.out.json);
+            output::before_render(&prepared, &options, args.tessellate, explain)?;
             let cam = &prepared.scene.camera;
             let progress = Progress::new(cam.width as u64 * cam.height as u64);
             let start = Instant::now();
-            let (film, stats) = prepared.render(&options, &|n| progress.inc(n));
+            let rendered = prepared.render_cancellable(&options, &|n| progress.inc(n), cancel);
             progress.finish();
+            let (film, stats) = rendered?;
             Ok((prepared, film, stats, start.elapsed().as_secs_f64()))
         })
         .and_then(|(r, n)| r.map(|r| (r, n)))?;
     let described = render_description(args.tessellate, &options, &prepared.scene);
-    film.write_exr(&exr, &exr_attributes(&prepared.scene, &described))?;
-    if let Some(png) = &png {
-        film.write_png(png, args.out.srgb)?;
+    let paths = (exr.as_path(), png.as_deref());
+    output::write_images(
+        &film,
+        &stats.repairs,
+        &prepared.scene,
+        &described,
+        paths,
+        args.out.srgb,
+    )?;
+    if args.explain {
+        output::explain_peak(args.out.json);
     }
-    output::warn_repairs(&stats.repairs);
     let summary = RenderSummary::new(&prepared, &stats, render_s, threads);
     if args.out.json {
         println!("{}", summary.json());
@@ -118,6 +129,7 @@ fn render_corpus(args: &RenderArgs) -> Result<ExitCode> {
         srgb: args.out.srgb,
         force: c.force,
         shard: c.shard.as_deref().map(Shard::parse).transpose()?,
+        cancel: super::cancel_token().clone(),
     };
     let threads = args::threads(args.out.threads)?;
     let scenes = job.scenes(&args.scenes)?;

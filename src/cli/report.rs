@@ -37,6 +37,7 @@ pub fn run(args: ReportArgs) -> Result<()> {
     let config = report::Config {
         lod_ratios: args.lod_ratios.clone(),
         lod_floor: args.lod_floor,
+        cancel: super::cancel_token().clone(),
         ..report::Config::new(args.quick)
     };
     let threads = args::threads(args.threads)?;

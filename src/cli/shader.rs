@@ -16,6 +16,8 @@ pub fn run(args: ShaderArgs) -> Result<()> {
         LangArg::Wgsl => Lang::Wgsl,
         LangArg::Glsl => Lang::Glsl,
     };
+    // A signal while the files are written removes the temporary one.
+    super::cancel_token();
     for path in export::write(&args.out, lang, &modes)? {
         println!("{}", path.display());
     }

@@ -151,8 +151,15 @@ fn measure(
     if pair.image.is_none() {
         return Err(missing("image", image));
     }
+    let cannot_read = |path: &Path, e: Error| format!("cannot read {}: {e}", path.display());
+    let size = |path: &Path| oracle::declared_size(path).map_err(|e| cannot_read(path, e));
+    // Refused before either is decoded, as a comparison of two files is.
+    let images = [(reference, size(reference)?), (image, size(image)?)];
+    crate::budget::Estimate::compare(&images)
+        .check()
+        .map_err(|e| e.to_string())?;
     let read = |path: &Path| -> std::result::Result<Film, String> {
-        oracle::read_image(path, o.srgb).map_err(|e| format!("cannot read {}: {e}", path.display()))
+        oracle::read_image(path, o.srgb).map_err(|e| cannot_read(path, e))
     };
     let (r, i) = (read(reference)?, read(image)?);
     let name = |p: &Path| p.display().to_string();

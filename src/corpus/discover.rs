@@ -12,6 +12,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::error::{Error, Result};
+use crate::film::Inputs;
 
 /// One file of a corpus.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -42,10 +43,9 @@ pub fn discover(
     extensions: &[&str],
     exclude: &[PathBuf],
 ) -> Result<Vec<Found>> {
-    let exclude: Vec<PathBuf> = exclude
-        .iter()
-        .filter_map(|p| p.canonicalize().ok())
-        .collect();
+    // Folders by identity (device and inode), as outputs and inputs are
+    // told apart: a link to the output folder is the output folder.
+    let exclude = Inputs::new(exclude.iter().map(PathBuf::as_path));
     let mut found = Vec::new();
     for input in inputs {
         let meta = std::fs::metadata(input).map_err(|e| Error::io(input, e))?;
@@ -81,11 +81,11 @@ fn walk(
     root: &Path,
     rel: &Path,
     extensions: &[&str],
-    exclude: &[PathBuf],
+    exclude: &Inputs,
     found: &mut Vec<Found>,
 ) -> Result<()> {
     let dir = root.join(rel);
-    if dir.canonicalize().is_ok_and(|c| exclude.contains(&c)) {
+    if exclude.find(&dir).is_some() {
         return Ok(());
     }
     let entries = std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, e))?;

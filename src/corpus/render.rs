@@ -20,8 +20,9 @@ use super::manifest::{
     Entry, FileHash, Manifest, OutputFile, Settings, MANIFEST, MANIFEST_VERSION,
 };
 use super::shard::Shard;
+use crate::cancel::Cancel;
 use crate::error::{Error, Result};
-use crate::pipeline::{exr_attributes, render_description, Prepared, RenderSummary};
+use crate::pipeline::{render_description, write_images, Prepared, RenderSummary};
 use crate::raycast::RenderOptions;
 use crate::scene::Scene;
 
@@ -45,6 +46,11 @@ pub struct Job {
     pub force: bool,
     /// Only this shard of the corpus.
     pub shard: Option<Shard>,
+    /// Stops the run soon after it is set: the scene under way is given
+    /// up, and [`Job::run`] returns [`Error::Cancelled`] without writing
+    /// the manifest (the outputs already written stay; the previous
+    /// manifest, untouched, still describes what it listed).
+    pub cancel: Cancel,
 }
 
 /// What happened to one scene.
@@ -153,7 +159,8 @@ impl Job {
     /// Renders `scenes` (from [`Job::scenes`]), skipping the unchanged
     /// ones, reports each on `progress`, and writes the manifest. An error
     /// is returned only for what stops the whole run (the manifest cannot
-    /// be written); a scene's failure is its [`Outcome`].
+    /// be written, or [`Job::cancel`] was set: [`Error::Cancelled`]); a
+    /// scene's failure is its [`Outcome`].
     pub fn run(
         &self,
         scenes: &[Found],
@@ -182,7 +189,7 @@ impl Job {
                 .filter(|e| self.unchanged(e, found, &hashes));
             let (entry, outcome) = match old {
                 Some(&old) => (old.clone(), Outcome::Skipped),
-                None => self.render_entry(found, &hashes, guard),
+                None => self.render_entry(found, &hashes, guard)?,
             };
             let seconds = start.elapsed().as_secs_f64();
             progress(Event::Done {
@@ -237,10 +244,17 @@ impl Job {
             })
     }
 
-    /// Renders one scene into its entry; a failure is an entry too.
-    fn render_entry(&self, found: &Found, hashes: &Hashes, guard: Guard) -> (Entry, Outcome) {
+    /// Renders one scene into its entry; a failure is an entry too, but
+    /// cancellation stops the run.
+    fn render_entry(
+        &self,
+        found: &Found,
+        hashes: &Hashes,
+        guard: Guard,
+    ) -> Result<(Entry, Outcome)> {
         match self.render(found, hashes, guard) {
-            Ok(entry) => (entry, Outcome::Rendered),
+            Ok(entry) => Ok((entry, Outcome::Rendered)),
+            Err(Error::Cancelled) => Err(Error::Cancelled),
             Err(e) => {
                 let message = e.to_string();
                 let entry = Entry {
@@ -251,14 +265,17 @@ impl Job {
                     stats: None,
                     error: Some(message.clone()),
                 };
-                (entry, Outcome::Failed(message))
+                Ok((entry, Outcome::Failed(message)))
             }
         }
     }
 
-    /// Loads, renders and writes one scene, as `phongref render` does.
+    /// Loads, renders and writes one scene, as `phongref render` does:
+    /// refused before it is built if it cannot fit in memory
+    /// ([`Prepared::load_for`]), cancellable through [`Job::cancel`].
     fn render(&self, found: &Found, hashes: &Hashes, guard: Guard) -> Result<Entry> {
-        let prepared = Prepared::load(&found.path, self.tessellate)?;
+        self.cancel.check()?;
+        let prepared = Prepared::load_for(&found.path, self.tessellate, &self.options)?;
         let scene = &prepared.scene;
         let files: Vec<PathBuf> = self
             .outputs(found)
@@ -271,13 +288,11 @@ impl Job {
         }
         let inputs = input_hashes(scene, hashes);
         let start = Instant::now();
-        let (film, stats) = prepared.render(&self.options, &|_| {});
+        let (film, stats) = prepared.render_cancellable(&self.options, &|_| {}, &self.cancel)?;
         let render_s = start.elapsed().as_secs_f64();
         let described = render_description(self.tessellate, &self.options, scene);
-        film.write_exr(&files[0], &exr_attributes(scene, &described))?;
-        if let Some(png) = files.get(1) {
-            film.write_png(png, self.srgb)?;
-        }
+        let paths = (files[0].as_path(), files.get(1).map(PathBuf::as_path));
+        write_images(&film, scene, &described, paths, self.srgb)?;
         let outputs = self
             .outputs(found)
             .into_iter()

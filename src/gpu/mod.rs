@@ -22,8 +22,9 @@
 //! CPU and why is in docs/gpu.md. Without the `gpu` feature only [`wgsl`]
 //! and [`export`] (WGSL) are built.
 
+// Its sizes are memory costs (`crate::budget`).
 #[cfg(feature = "gpu")]
-mod buffers;
+pub(crate) mod buffers;
 #[cfg(feature = "gpu")]
 mod device;
 #[cfg(feature = "gpu")]

@@ -10,6 +10,7 @@ use glam::DVec3;
 use super::buffers::{self, FrameData, Words};
 use super::device::{Gpu, Pipeline, COLOR_FORMAT, DEPTH_FORMAT};
 use super::wgsl;
+use crate::cancel::Cancel;
 use crate::error::{Error, Result};
 use crate::film::{Film, Repairs};
 use crate::geometry::Geometry;
@@ -59,6 +60,8 @@ pub struct GpuFrames {
     pub stats: GpuStats,
     /// The median frame time, milliseconds.
     pub frame_ms: f64,
+    /// The fastest frame, milliseconds.
+    pub min_ms: f64,
     /// How it was measured.
     pub timing: FrameTiming,
 }
@@ -113,7 +116,7 @@ impl<'g> GpuRasterizer<'g> {
     pub fn new(gpu: &'g Gpu, scene: &Scene, geometry: &Geometry) -> Result<Self> {
         let mesh = IndexedMesh::build(geometry);
         let cam = &scene.camera;
-        let limit = gpu.device.limits().max_texture_dimension_2d;
+        let limit = gpu.max_texture_side();
         if cam.width > limit || cam.height > limit {
             return Err(Error::Gpu(format!(
                 "{} x {} pixels: {} draws at most {limit} x {limit}",
@@ -191,10 +194,24 @@ impl<'g> GpuRasterizer<'g> {
     /// [`FrameTiming`]), then reads the last one back. `progress` is called
     /// after each frame.
     pub fn draw_timed(&self, mode: Mode, frames: u32, progress: &dyn Fn()) -> Result<GpuFrames> {
+        self.draw_timed_cancellable(mode, frames, progress, &Cancel::new())
+    }
+
+    /// [`GpuRasterizer::draw_timed`] that stops soon after `cancel` is set
+    /// (it checks between frames: a frame, once submitted, runs to its
+    /// end) and then returns [`Error::Cancelled`] instead of an image.
+    pub fn draw_timed_cancellable(
+        &self,
+        mode: Mode,
+        frames: u32,
+        progress: &dyn Fn(),
+        cancel: &Cancel,
+    ) -> Result<GpuFrames> {
         let drawing = self.drawing(mode)?;
         let mut wall = Vec::new();
         let mut gpu_times = Vec::new();
         for _ in 0..frames.max(1) {
+            cancel.check()?;
             wall.push(self.submit(mode, &drawing)?);
             if let Some(timer) = &self.timer {
                 gpu_times.push(timer.read(self.gpu)?);
@@ -208,11 +225,14 @@ impl<'g> GpuRasterizer<'g> {
         } else {
             (wall, FrameTiming::SubmitToIdle)
         };
+        cancel.check()?;
         let (film, stats) = self.read_film()?;
+        let min_ms = times.iter().copied().fold(f64::INFINITY, f64::min);
         Ok(GpuFrames {
             film,
             stats,
             frame_ms: crate::timing::median(&mut times),
+            min_ms,
             timing,
         })
     }

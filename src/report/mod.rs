@@ -21,6 +21,8 @@
 //! `convergence.{svg,png}`, the images and heatmaps, and `index.html`.
 
 mod glyphs;
+mod gpu;
+pub use gpu::GpuNote;
 mod html;
 pub mod lod;
 pub use html::summary_text;
@@ -33,6 +35,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use crate::cancel::Cancel;
 use crate::error::{Error, Result};
 use crate::film::{Film, Repairs};
 use crate::geometry::Geometry;
@@ -91,6 +94,12 @@ pub struct Config {
     pub lod_ratios: Option<Vec<f64>>,
     /// The fewest triangles a mesh level keeps (unless the mesh has fewer).
     pub lod_floor: usize,
+    /// Draw every mode on the GPU too (wgpu), when an adapter is present.
+    pub gpu: bool,
+    /// Stops the report soon after it is set ([`run`] then returns
+    /// [`crate::Error::Cancelled`]; files already written stay).
+    #[serde(skip)]
+    pub cancel: Cancel,
 }
 
 impl Config {
@@ -110,6 +119,8 @@ impl Config {
                 area_reference_samples: 256,
                 lod_ratios: None,
                 lod_floor: lod::DEFAULT_FLOOR,
+                gpu: true,
+                cancel: Cancel::new(),
             }
         } else {
             Config {
@@ -125,6 +136,8 @@ impl Config {
                 area_reference_samples: 1024,
                 lod_ratios: None,
                 lod_floor: lod::DEFAULT_FLOOR,
+                gpu: true,
+                cancel: Cancel::new(),
             }
         }
     }
@@ -378,9 +391,12 @@ pub struct Report {
     pub levels: Vec<Level>,
     /// How the mesh levels were made (`None`: the scene has no OBJ mesh).
     pub lod: Option<LodInfo>,
-    /// Each renderer at each level: flat, gouraud, phong, then the mesh ray
+    /// Each renderer at each level: flat, gouraud, phong, then wgpu_flat,
+    /// wgpu_gouraud, wgpu_phong when there is a GPU, then the mesh ray
     /// cast, level by level.
     pub modes: Vec<ModeRow>,
+    /// The GPU of the wgpu rows, or why there are none.
+    pub gpu: GpuNote,
     /// The reference's rows.
     pub reference: ReferenceRows,
     /// Samples-per-pixel series.
@@ -422,20 +438,28 @@ struct Files {
     dir: PathBuf,
     written: Vec<String>,
     scene: Scene,
+    /// The report's token: no file is written once it is set.
+    cancel: Cancel,
 }
 
 impl Files {
-    fn path(&mut self, rel: &str) -> PathBuf {
+    /// The path of `rel` in the folder, remembered; refused if it is one
+    /// of the scene's inputs (the scene file or a mesh), or if the report
+    /// was cancelled.
+    fn path(&mut self, rel: &str) -> Result<PathBuf> {
+        self.cancel.check()?;
+        let path = self.dir.join(rel);
+        crate::film::not_an_input(&path, self.scene.input_files())?;
         self.written.push(rel.to_string());
-        self.dir.join(rel)
+        Ok(path)
     }
     fn png(&mut self, rel: &str, film: &Film) -> Result<String> {
-        film.write_png(&self.path(rel), false)?;
+        film.write_png(&self.path(rel)?, false)?;
         Ok(rel.to_string())
     }
     fn exr(&mut self, rel: &str, film: &Film, options: &str) -> Result<String> {
         let attributes = exr_attributes(&self.scene, options);
-        film.write_exr(&self.path(rel), &attributes)?;
+        film.write_exr(&self.path(rel)?, &attributes)?;
         Ok(rel.to_string())
     }
     fn heatmap(
@@ -445,11 +469,11 @@ impl Files {
         image: &Film,
         max: Option<f64>,
     ) -> Result<String> {
-        oracle::write_heatmap(&self.path(rel), reference, image, &Mask::All, max)?;
+        oracle::write_heatmap(&self.path(rel)?, reference, image, &Mask::All, max)?;
         Ok(rel.to_string())
     }
     fn text(&mut self, rel: &str, text: &str) -> Result<()> {
-        let path = self.path(rel);
+        let path = self.path(rel)?;
         crate::film::write_atomic(&path, |f| {
             use std::io::Write;
             f.write_all(text.as_bytes())
@@ -471,7 +495,8 @@ pub fn planned_work(scene: &Scene, config: &Config) -> u64 {
         let stacks = planned.stacks;
         let level = sweep::tessellated(scene, stacks, config.plane_grid(stacks));
         total += meter.planned(sweep::raycast_cost(&level, 1, area));
-        total += 3 * meter.planned(sweep::raster_cost(&level));
+        // The CPU modes, then the GPU's (counted done with or without one).
+        total += 6 * meter.planned(sweep::raster_cost(&level));
     }
     let small = sweep::resized(scene, config.convergence_pixels);
     total += sweep::raycast_cost(&small, config.spp_reference, area);
@@ -502,19 +527,23 @@ fn raycast(
     prepared: &Prepared,
     options: &RenderOptions,
     progress: &(dyn Fn(u64) + Sync),
+    cancel: &Cancel,
 ) -> (Film, Repairs) {
     let spp = options
         .samples_per_pixel
         .unwrap_or(prepared.scene.render.samples_per_pixel);
     let per_pixel =
         u64::from(spp) * (1 + sweep::light_work(&prepared.scene, options.light_samples));
-    let (film, stats) = prepared.render(options, &|n| progress(n * per_pixel));
+    // Unfinished when cancelled: the next file written refuses then.
+    let (film, stats) = prepared.render_until(options, &|n| progress(n * per_pixel), cancel);
     (film, stats.repairs)
 }
 
 /// Runs the report on `scene` (named `name`) and writes it into `dir`.
 /// Renders run on the current rayon pool; `progress` gets work units, in
-/// all [`planned_work`].
+/// all [`planned_work`]. Refused with [`Error::Memory`] before anything is
+/// built if its estimated peak memory ([`crate::budget::Estimate::report`])
+/// exceeds what the process may have.
 pub fn run(
     scene: &Scene,
     name: &str,
@@ -535,6 +564,7 @@ pub fn run(
             ));
         }
     }
+    crate::budget::Estimate::report(scene, config).check()?;
     let mut stage = Stages {
         scene,
         config,
@@ -547,8 +577,10 @@ pub fn run(
             dir: dir.to_path_buf(),
             written: Vec::new(),
             scene: scene.clone(),
+            cancel: config.cancel.clone(),
         },
         repairs: Repairs::default(),
+        gpu: gpu::GpuRows::open(config.gpu),
     };
     let scene_copy = stage.copy_scene(name)?;
     let (reference, reference_rows) = stage.references()?;
@@ -570,6 +602,7 @@ pub fn run(
         levels,
         lod,
         modes,
+        gpu: stage.gpu.note.clone(),
         reference: reference_rows,
         spp,
         light_samples,

@@ -4,6 +4,7 @@
 //! measures, writes its images, and tallies what the images' values
 //! needed ([`Repairs`]).
 
+use super::gpu::GpuRows;
 use super::sweep::{self, Meter};
 use super::{
     errors, lod, raycast, Config, Files, Level, LodInfo, ModeRow, ReferenceRows, Series,
@@ -27,6 +28,8 @@ pub(super) struct Stages<'a> {
     pub files: Files,
     /// What every image's values needed, summed.
     pub repairs: Repairs,
+    /// The GPU of the wgpu rows, if any.
+    pub gpu: GpuRows,
 }
 
 impl Stages<'_> {
@@ -74,15 +77,17 @@ impl Stages<'_> {
             ..base.clone()
         };
         let cost = sweep::raycast_cost(scene, 1, self.area);
-        let (reference, t_ref) = self
-            .meter
-            .time(cost, |p| raycast(&analytic, &no_shadows, p));
+        let (reference, t_ref) = self.meter.time(cost, |p| {
+            raycast(&analytic, &no_shadows, p, &self.config.cancel)
+        });
         let reference = self.keep(reference);
-        let (shadowed, t_shadowed) = self.meter.time(cost, |p| raycast(&analytic, &base, p));
-        let shadowed = self.keep(shadowed);
-        let (single, t_single) = self
+        let (shadowed, t_shadowed) = self
             .meter
-            .time(cost, |p| raycast(&analytic, &f32_options, p));
+            .time(cost, |p| raycast(&analytic, &base, p, &self.config.cancel));
+        let shadowed = self.keep(shadowed);
+        let (single, t_single) = self.meter.time(cost, |p| {
+            raycast(&analytic, &f32_options, p, &self.config.cancel)
+        });
         let single = self.keep(single);
         let files = &mut self.files;
         files.png("images/analytic.png", &reference)?;
@@ -120,7 +125,11 @@ impl Stages<'_> {
     ) -> Result<(Vec<Level>, Vec<ModeRow>, Option<LodInfo>)> {
         let ratios = sweep::mesh_ratios(self.scene, self.config);
         let meshes = (!ratios.is_empty())
-            .then(|| sweep::MeshLevels::build(self.scene, &ratios, self.config.lod_floor));
+            .then(|| {
+                let (floor, cancel) = (self.config.lod_floor, &self.config.cancel);
+                sweep::MeshLevels::build(self.scene, &ratios, floor, cancel)
+            })
+            .transpose()?;
         let mut levels = Vec::new();
         let mut modes = Vec::new();
         for (li, planned) in sweep::level_plan(self.scene, self.config)
@@ -151,6 +160,7 @@ impl Stages<'_> {
         meshes: Option<&sweep::MeshLevels>,
         reference: &Film,
     ) -> Result<(Level, Vec<ModeRow>)> {
+        self.config.cancel.check()?;
         let scene = self.scene;
         let stacks = planned.stacks;
         let grid = self.config.plane_grid(stacks);
@@ -182,7 +192,9 @@ impl Stages<'_> {
             ..RenderOptions::default()
         };
         let cost = sweep::raycast_cost(&level_scene, 1, self.area);
-        let (mesh_film, t_mesh) = self.meter.time(cost, |p| raycast(&mesh, &no_shadows, p));
+        let (mesh_film, t_mesh) = self.meter.time(cost, |p| {
+            raycast(&mesh, &no_shadows, p, &self.config.cancel)
+        });
         let mesh_film = self.keep(mesh_film);
         drop(mesh);
         let rasterizer = Rasterizer::new(&level_scene, &geometry);
@@ -201,6 +213,24 @@ impl Stages<'_> {
                 mesh: Some(&mesh_film),
             };
             rows.push(self.row(mode.name(), li, &level, time, images)?);
+        }
+        let cost = sweep::raster_cost(&level_scene);
+        let meter = &self.meter;
+        let gpu_rows = self.gpu.draw(
+            &level_scene,
+            &geometry,
+            |warm| meter.runs(warm),
+            &self.config.cancel,
+        )?;
+        (self.meter.progress)(3 * self.meter.planned(cost));
+        for (renderer, film, repairs, time) in gpu_rows {
+            let film = self.keep((film, repairs));
+            let images = Images {
+                film: &film,
+                reference,
+                mesh: Some(&mesh_film),
+            };
+            rows.push(self.row(&renderer, li, &level, time, images)?);
         }
         let images = Images {
             film: &mesh_film,
@@ -298,6 +328,7 @@ impl Stages<'_> {
     /// One series: its reference, then each sample count, timed and
     /// measured against it, with the fitted slope.
     fn series(&mut self, spec: SeriesSpec) -> Result<Series> {
+        self.config.cancel.check()?;
         let prepared = Prepared::from_scene(spec.scene.clone(), false, 0.0);
         let light_samples = |o: &RenderOptions| o.light_samples;
         let cost = |n: u32| {
@@ -309,7 +340,9 @@ impl Stages<'_> {
             )
         };
         let ref_options = (spec.options)(spec.reference);
-        let (reference, reference_time) = self.meter.once(|p| raycast(&prepared, &ref_options, p));
+        let (reference, reference_time) = self
+            .meter
+            .once(|p| raycast(&prepared, &ref_options, p, &self.config.cancel));
         let reference = self.keep(reference);
         let name = spec.name;
         self.files
@@ -317,9 +350,9 @@ impl Stages<'_> {
         let mut points = Vec::new();
         for &n in spec.samples {
             let options = (spec.options)(n);
-            let (film, time) = self
-                .meter
-                .time(cost(n), |p| raycast(&prepared, &options, p));
+            let (film, time) = self.meter.time(cost(n), |p| {
+                raycast(&prepared, &options, p, &self.config.cancel)
+            });
             let film = self.keep(film);
             points.push(SeriesPoint {
                 samples: n,

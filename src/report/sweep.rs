@@ -17,6 +17,8 @@ use glam::DVec3;
 
 use super::lod;
 use super::Config;
+use crate::cancel::Cancel;
+use crate::error::Result;
 use crate::light::{Emitter, Light};
 use crate::real::V3;
 use crate::scene::shapes::plane_frame;
@@ -131,27 +133,31 @@ pub struct MeshLevels {
 
 impl MeshLevels {
     /// Simplifies every mesh of `scene` at `ratios`, no mesh below `floor`
-    /// triangles (or its own count, if smaller).
-    pub fn build(scene: &Scene, ratios: &[f64], floor: usize) -> MeshLevels {
+    /// triangles (or its own count, if smaller); `cancel` is checked
+    /// between meshes ([`crate::Error::Cancelled`]).
+    pub fn build(
+        scene: &Scene,
+        ratios: &[f64],
+        floor: usize,
+        cancel: &Cancel,
+    ) -> Result<MeshLevels> {
         let start = Instant::now();
-        let objects = scene
-            .objects
-            .iter()
-            .enumerate()
-            .filter_map(|(i, o)| match &o.shape {
-                Shape::Mesh(m) if !m.is_empty() => {
-                    let least = floor.min(m.len()) as f64 / m.len() as f64;
-                    let own: Vec<f64> = ratios.iter().map(|&r| r.max(least)).collect();
-                    Some((i, lod::levels(m, &own)))
-                }
-                _ => None,
-            })
-            .collect();
-        MeshLevels {
+        let mut objects = Vec::new();
+        for (i, o) in scene.objects.iter().enumerate() {
+            let Shape::Mesh(m) = &o.shape else { continue };
+            if m.is_empty() {
+                continue;
+            }
+            cancel.check()?;
+            let least = floor.min(m.len()) as f64 / m.len() as f64;
+            let own: Vec<f64> = ratios.iter().map(|&r| r.max(least)).collect();
+            objects.push((i, lod::levels(m, &own)));
+        }
+        Ok(MeshLevels {
             ratios: ratios.to_vec(),
             objects,
             seconds: start.elapsed().as_secs_f64(),
-        }
+        })
     }
 
     /// Puts level `k` of every mesh into `scene`; gives the meshes'
@@ -355,14 +361,7 @@ impl Meter<'_> {
     pub fn time<T>(&self, cost: u64, mut f: impl FnMut(&(dyn Fn(u64) + Sync)) -> T) -> (T, Timing) {
         let start = Instant::now();
         let result = f(self.progress);
-        let warm = start.elapsed().as_secs_f64();
-        let runs = if warm < 0.01 {
-            3 * self.max_runs
-        } else if warm < 0.1 {
-            self.max_runs
-        } else {
-            self.max_runs.min(3)
-        };
+        let runs = self.runs(start.elapsed().as_secs_f64());
         let mut times = Vec::with_capacity(runs as usize);
         for _ in 0..runs {
             let start = Instant::now();
@@ -378,6 +377,17 @@ impl Meter<'_> {
             runs,
         };
         (result, timing)
+    }
+
+    /// Timed runs after a warm-up of `warm` seconds (see [`Meter::time`]).
+    pub fn runs(&self, warm: f64) -> u32 {
+        if warm < 0.01 {
+            3 * self.max_runs
+        } else if warm < 0.1 {
+            self.max_runs
+        } else {
+            self.max_runs.min(3)
+        }
     }
 
     /// Runs `f` once, timed, for renders that are only references.
