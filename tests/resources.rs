@@ -341,11 +341,7 @@ fn a_long_render_says_how_long_shows_progress_and_stops_on_sigint() {
     );
     // 64 x 48 pixels of 65535^2 samples, a light sample each: the
     // estimate comes first, in work and time at a probe's rate.
-    assert!(
-        run.wait_for_line("phongref: a long render: ", 60.0),
-        "{:?}",
-        run.stderr
-    );
+    run.expect_line("phongref: a long render: ", 60.0);
     let said = run.stderr.last().unwrap().clone();
     // 3072 * 4294836225 = 1.3193e13; a lone sphere casts no shadow.
     let work =
@@ -353,11 +349,7 @@ fn a_long_render_says_how_long_shows_progress_and_stops_on_sigint() {
     assert!(said.contains(work), "{said}");
     assert!(said.contains(" at the rate a probe measured on "), "{said}");
     // Then, stderr being a pipe, a progress line every few seconds.
-    assert!(
-        run.wait_for_line("phongref: progress: 0.0% (0 of 3072) after 0:00:0", 20.0),
-        "{:?}",
-        run.stderr
-    );
+    run.expect_line("phongref: progress: 0.0% (0 of 3072) after 0:00:0", 20.0);
     run.signal("INT");
     let (status, err) = run.finish(20.0);
     assert_stopped(status, &err, 130, d);
@@ -371,11 +363,7 @@ fn sigterm_stops_a_pixel_of_four_billion_light_samples() {
     let d = dir.path();
     let mut run = spawn_phongref_in(d, &["render", "s.toml", "-o", "o.exr"], &[]);
     // 3072 * 4e9 = 1.2288e13 light samples.
-    assert!(
-        run.wait_for_line("up to 1.23e13 light samples", 60.0),
-        "{:?}",
-        run.stderr
-    );
+    run.expect_line("up to 1.23e13 light samples", 60.0);
     std::thread::sleep(std::time::Duration::from_millis(500));
     let sent = std::time::Instant::now();
     run.signal("TERM");
@@ -455,11 +443,7 @@ fn sigint_stops_the_rasterizer_between_frames() {
         "o.exr",
     ];
     let mut run = spawn_phongref_in(d, &args, &[]);
-    assert!(
-        run.wait_for_line("phongref: progress: ", 60.0),
-        "{:?}",
-        run.stderr
-    );
+    run.expect_line("phongref: progress: ", 60.0);
     run.signal("INT");
     let (status, err) = run.finish(20.0);
     assert_stopped(status, &err, 130, d);
@@ -472,11 +456,7 @@ fn sigint_stops_a_report_between_renders() {
     // The full default report takes tens of seconds: signalled once its
     // first progress line is out.
     let mut run = spawn_phongref_in(d, &["report", "--out", "r"], &[]);
-    assert!(
-        run.wait_for_line("phongref: progress: ", 120.0),
-        "{:?}",
-        run.stderr
-    );
+    run.expect_line("phongref: progress: ", 120.0);
     run.signal("INT");
     let (status, err) = run.finish(60.0);
     assert_eq!(status.code(), Some(130), "{err}");
@@ -601,11 +581,7 @@ fn sigint_stops_the_gpu_rasterizer_between_frames() {
         "o.exr",
     ];
     let mut run = spawn_phongref_in(d, &args, &[]);
-    assert!(
-        run.wait_for_line("phongref: progress: ", 60.0),
-        "{:?}",
-        run.stderr
-    );
+    run.expect_line("phongref: progress: ", 60.0);
     let sent = std::time::Instant::now();
     run.signal("INT");
     let (status, err) = run.finish(20.0);

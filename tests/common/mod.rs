@@ -656,6 +656,17 @@ impl Running {
         false
     }
 
+    /// [`Running::wait_for_line`], failing the test (with the stderr
+    /// received) when no such line came in time.
+    pub fn expect_line(&mut self, text: &str, seconds: f64) {
+        let came = self.wait_for_line(text, seconds);
+        assert!(
+            came,
+            "no line with {text:?} in {seconds} s: {:?}",
+            self.stderr
+        );
+    }
+
     /// Sends `signal` (`"INT"`, `"TERM"`) with kill(1).
     pub fn signal(&self, signal: &str) {
         let status = Command::new("kill")
