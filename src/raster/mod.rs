@@ -28,7 +28,7 @@ mod predicates;
 mod resolve;
 mod scan;
 
-use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU32, AtomicU64, AtomicU8, Ordering};
 use std::sync::Mutex;
 
 use rayon::prelude::*;
@@ -170,6 +170,9 @@ struct Scratch {
     /// so); false while a frame is being drawn.
     depth_clean: bool,
     facing: Vec<u8>,
+    /// Per triangle, whether a pixel shows it (`resolve.rs`); all 0
+    /// between frames.
+    seen: Vec<AtomicU8>,
 }
 
 /// Position of sample `s` of `n` of area light `light` in the rasterizer:
@@ -285,6 +288,9 @@ impl<'a> Rasterizer<'a> {
         }
         scratch.depth_clean = false;
         scratch.facing.resize(self.mesh.tris.len(), 0);
+        if scratch.seen.len() != self.mesh.tris.len() {
+            scratch.seen = par_vec(self.mesh.tris.len(), || AtomicU8::new(0));
+        }
         let depth = DepthBuffer(std::mem::take(&mut scratch.depth));
         let cov = self.coverage(&view, &scratch.verts, &scratch.clip);
         let c = cov.run(&depth, &mut scratch.facing);
@@ -294,6 +300,7 @@ impl<'a> Rasterizer<'a> {
             clip: &scratch.clip,
             keys: &depth.0,
             facing: &scratch.facing,
+            seen: &scratch.seen,
             id_mask: (1u64 << cov.id_bits) - 1,
         };
         let (pixels_shaded, evaluations, mut repairs) = frame.shade(mode, film);

@@ -12,6 +12,8 @@ pub(crate) const SMALL: u32 = 16;
 /// three edges, with 1/w at the vertices.
 pub(crate) struct ScreenTriangle {
     edges: [([f64; 2], [f64; 2]); 3],
+    /// Per edge, `dx / dy` (computed once: the same value every row).
+    slope: [f64; 3],
     iw: [f64; 3],
     s: [[f64; 2]; 3],
 }
@@ -19,7 +21,13 @@ pub(crate) struct ScreenTriangle {
 impl ScreenTriangle {
     pub fn new(s: [[f64; 2]; 3], iw: [f64; 3]) -> Self {
         let edges = [(s[1], s[2]), (s[2], s[0]), (s[0], s[1])];
-        ScreenTriangle { edges, iw, s }
+        let slope = edges.map(|(a, b)| (b[0] - a[0]) / (b[1] - a[1]));
+        ScreenTriangle {
+            edges,
+            slope,
+            iw,
+            s,
+        }
     }
 
     /// Every covered centre of the box, each tested exactly; the depth is
@@ -78,7 +86,7 @@ impl ScreenTriangle {
             sure: [f64::NEG_INFINITY, f64::INFINITY],
             maybe: [f64::NEG_INFINITY, f64::INFINITY],
         };
-        for &(a, b) in &self.edges {
+        for (&(a, b), &slope) in self.edges.iter().zip(&self.slope) {
             let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
             if dy == 0.0 {
                 // E = dx (py - ay) on the whole row; its sign is exact.
@@ -89,7 +97,7 @@ impl ScreenTriangle {
                 continue;
             }
             // E = dx (py - ay) - dy (px - ax) is zero at px = xc.
-            let xc = a[0] + (py - a[1]) * (dx / dy);
+            let xc = a[0] + (py - a[1]) * slope;
             if dy > 0.0 {
                 span.sure[1] = span.sure[1].min(xc - margin);
                 span.maybe[1] = span.maybe[1].min(xc + margin);
