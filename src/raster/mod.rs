@@ -14,12 +14,15 @@
 //!   pixel.
 //!
 //! A frame is three passes. Vertices are transformed; triangles are
-//! rejected, clipped against the near and far planes in clip space and
-//! rasterized at pixel centres with exact edge functions and the top-left
-//! rule into a depth buffer of (depth, triangle) keys (`coverage.rs`). Then
-//! each covered pixel is shaded from the triangle it kept (`resolve.rs`).
-//! Every pass is parallel on rayon and every pixel is a pure function of the
-//! scene, so the image has the same bits on any number of threads.
+//! rejected and binned by the bands of 16 rows their pixels can lie in.
+//! Then each band is one task: its triangles are clipped against the near
+//! and far planes in clip space and rasterized at pixel centres with exact
+//! edge functions and the top-left rule into the band's depth buffer of
+//! (depth, triangle) keys (`coverage.rs`), and each covered pixel is shaded
+//! from the triangle it kept while those keys are still in cache
+//! (`resolve.rs`). Every pass is parallel on rayon and every pixel is a
+//! pure function of the scene, so the image has the same bits on any
+//! number of threads.
 
 mod clipping;
 mod coverage;
@@ -28,12 +31,12 @@ mod predicates;
 mod resolve;
 mod scan;
 
-use std::sync::atomic::{AtomicU32, AtomicU64, AtomicU8, Ordering};
+use std::sync::atomic::{AtomicU8, Ordering};
 use std::sync::Mutex;
 
 use rayon::prelude::*;
 
-use crate::film::Film;
+use crate::film::{Film, Repairs};
 use crate::geometry::Geometry;
 use crate::light::Light;
 use crate::lighting::{shade_with, Environment, Kernel, Material, ShadingPoint};
@@ -42,7 +45,7 @@ use crate::real::V3;
 use crate::sampling::{hash4, stratified, unit2};
 use crate::scene::Scene;
 
-use coverage::{Counter, Coverage, DepthBuffer, Viewport, EMPTY};
+use coverage::{Coverage, Viewport, BAND, EMPTY};
 use mesh::IndexedMesh;
 
 /// A rasterizer shading mode (docs/scene-format.md, "Shading modes of the
@@ -165,14 +168,12 @@ impl KernelJob for PickShade {
 struct Scratch {
     verts: Vec<coverage::ClipVertex>,
     clip: Vec<[f64; 3]>,
-    depth: Vec<AtomicU64>,
-    /// True when every depth slot is [`EMPTY`] (the shading pass leaves it
-    /// so); false while a frame is being drawn.
-    depth_clean: bool,
-    facing: Vec<u8>,
-    /// Per triangle, whether a pixel shows it (`resolve.rs`); all 0
-    /// between frames.
-    seen: Vec<AtomicU8>,
+    /// Lighting computed once per frame (`resolve::Lit`), and the frame's
+    /// tag in it.
+    lit: resolve::Lit,
+    epoch: u32,
+    /// Per triangle, `coverage::FRONT` and `coverage::DREW` bits.
+    facing: Vec<AtomicU8>,
 }
 
 /// Position of sample `s` of `n` of area light `light` in the rasterizer:
@@ -278,35 +279,63 @@ impl<'a> Rasterizer<'a> {
         let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
         let scratch = &mut *guard;
         view.transform_into(&self.mesh, &mut scratch.verts, &mut scratch.clip);
-        if !(scratch.depth_clean && scratch.depth.len() == pixels) {
-            reset(
-                &mut scratch.depth,
-                pixels,
-                || AtomicU64::new(EMPTY),
-                |a| a.store(EMPTY, Ordering::Relaxed),
-            );
+        let tris = self.mesh.tris.len();
+        reset(
+            &mut scratch.facing,
+            tris,
+            || AtomicU8::new(0),
+            |f| f.store(0, Ordering::Relaxed),
+        );
+        // Tags start at 0, which no frame has; entries tagged by an earlier
+        // frame (of any mode) count as not computed.
+        scratch.epoch = scratch.epoch.checked_add(1).unwrap_or_else(|| {
+            scratch.lit = Default::default();
+            1
+        });
+        match mode {
+            Mode::Flat => scratch.lit.resize(tris),
+            Mode::Gouraud => scratch.lit.resize(2 * self.mesh.vertices.len()),
+            Mode::Phong => {}
         }
-        scratch.depth_clean = false;
-        scratch.facing.resize(self.mesh.tris.len(), 0);
-        if scratch.seen.len() != self.mesh.tris.len() {
-            scratch.seen = par_vec(self.mesh.tris.len(), || AtomicU8::new(0));
+        let (w, h) = (view.width, view.height);
+        if (film.width, film.height) != (w, h) {
+            *film = Film::new(w, h);
         }
-        let depth = DepthBuffer(std::mem::take(&mut scratch.depth));
+        let mut bg_repairs = Repairs::default();
+        let bg = bg_repairs.store_rgb(self.scene.render.background.to_f64(), (0, 0));
         let cov = self.coverage(&view, &scratch.verts, &scratch.clip);
-        let c = cov.run(&depth, &mut scratch.facing);
+        let bins = cov.bin();
         let frame = resolve::Frame {
             r: self,
             view: &view,
             clip: &scratch.clip,
-            keys: &depth.0,
             facing: &scratch.facing,
-            seen: &scratch.seen,
             id_mask: (1u64 << cov.id_bits) - 1,
+            bg,
+            lit: &scratch.lit,
+            epoch: scratch.epoch,
         };
-        let (pixels_shaded, evaluations, mut repairs) = frame.shade(mode, film);
+        let rows = BAND * (w as usize).max(1);
+        let (c, shaded) = film
+            .rgb
+            .par_chunks_mut(3 * rows)
+            .zip(film.alpha.par_chunks_mut(rows))
+            .enumerate()
+            .map(|(b, (rgb, alpha))| {
+                with_band_keys(alpha.len(), |keys| {
+                    // The band's keys stay in this core's cache from the
+                    // coverage to the shading, which leaves them EMPTY.
+                    let c = cov.band(&bins, b, keys, &scratch.facing);
+                    (c, frame.shade_band(mode, b * BAND, keys, rgb, alpha))
+                })
+            })
+            .reduce(Default::default, |(c, s), (d, t)| (c + d, s + t));
+        let c = cov.finish(&bins, c, &scratch.facing);
+        let mut repairs = shaded.repairs;
+        let uncovered = pixels as u64 - shaded.pixels;
+        repairs.saturated_values += bg_repairs.saturated_values * uncovered;
         repairs.saturated_values += self.scene.values_beyond_f32();
-        scratch.depth = depth.0;
-        scratch.depth_clean = true;
+        let (pixels_shaded, evaluations) = (shaded.pixels, shaded.evaluations);
         RasterStats {
             triangles: self.mesh.tris.len() as u64,
             drawn: c.drawn,
@@ -327,11 +356,11 @@ impl<'a> Rasterizer<'a> {
         let pixels = view.width as usize * view.height as usize;
         let (mut verts, mut clip) = (Vec::new(), Vec::new());
         view.transform_into(&self.mesh, &mut verts, &mut clip);
-        let counter = Counter(par_vec(pixels, || AtomicU32::new(0)));
-        let mut facing = vec![0u8; self.mesh.tris.len()];
+        let mut counts = vec![0u32; pixels];
+        let facing = par_vec(self.mesh.tris.len(), || AtomicU8::new(0));
         self.coverage(&view, &verts, &clip)
-            .run(&counter, &mut facing);
-        counter.0.into_iter().map(|c| c.into_inner()).collect()
+            .run(&mut counts, &facing);
+        counts
     }
 
     fn coverage<'b>(
@@ -348,6 +377,31 @@ impl<'a> Rasterizer<'a> {
             id_bits: coverage::id_bits(self.mesh.tris.len()),
         }
     }
+}
+
+std::thread_local! {
+    /// This thread's band depth buffer, kept from band to band and frame
+    /// to frame (a fresh one of this size would be fresh pages from the
+    /// OS, zeroed, every time), and whether it is all [`EMPTY`].
+    static BAND_KEYS: std::cell::RefCell<(Vec<u64>, bool)> = const {
+        std::cell::RefCell::new((Vec::new(), true))
+    };
+}
+
+/// Runs `f` on this thread's band depth buffer of `n` slots, all
+/// [`EMPTY`]; `f` must leave them so (else, after a panic, say, the next
+/// use refills them).
+fn with_band_keys<T>(n: usize, f: impl FnOnce(&mut [u64]) -> T) -> T {
+    BAND_KEYS.with_borrow_mut(|(keys, clean)| {
+        if keys.len() < n || !*clean {
+            keys.clear();
+            keys.resize(n, EMPTY);
+        }
+        *clean = false;
+        let out = f(&mut keys[..n]);
+        *clean = true;
+        out
+    })
 }
 
 /// Makes `v` hold `n` values: reset in place with `clear` when it already

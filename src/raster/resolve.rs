@@ -1,4 +1,5 @@
-//! Shading the pixels the coverage pass kept, by mode.
+//! Shading the pixels the coverage pass kept, by mode, a band of rows at a
+//! time while its depth keys are still in cache.
 //!
 //! Attributes are interpolated with the perspective-correct barycentrics of
 //! the pixel centre's ray on the triangle's plane, computed from the clip
@@ -6,20 +7,21 @@
 //! caster's hit has, whether or not the triangle was clipped. Lighting is
 //! evaluated only where a pixel needs it: per visible triangle (`flat`), per
 //! vertex of a visible triangle and side (`gouraud`), or per pixel
-//! (`phong`).
+//! (`phong`). The first pixel that needs a triangle's or a vertex's colour
+//! in a frame computes it ([`Lit`]); pixels are shaded in image order, each
+//! band writing its own rows of the film.
 
-use std::sync::atomic::{AtomicU64, AtomicU8, Ordering};
+use std::sync::atomic::{AtomicU32, AtomicU8, Ordering};
 
 use glam::DVec3;
-use rayon::prelude::*;
 
-use super::coverage::{Viewport, EMPTY};
+use super::coverage::{Viewport, EMPTY, FRONT};
 use super::{Mode, Rasterizer};
-use crate::film::{Film, Repairs};
+use crate::film::Repairs;
 use crate::lighting::ShadingPoint;
 use crate::real::V3;
 
-/// One frame after the coverage pass.
+/// One frame's shading.
 pub(crate) struct Frame<'a> {
     /// The prepared scene.
     pub r: &'a Rasterizer<'a>,
@@ -27,198 +29,88 @@ pub(crate) struct Frame<'a> {
     pub view: &'a Viewport,
     /// Clip-space x, y, w of the vertices.
     pub clip: &'a [[f64; 3]],
-    /// Per pixel, the depth-buffer key, or [`EMPTY`]; all [`EMPTY`] after
-    /// [`Frame::shade`].
-    pub keys: &'a [AtomicU64],
-    /// Per triangle, 1 if front-facing.
-    pub facing: &'a [u8],
-    /// Per triangle, set to 1 when a pixel shows it; all 0 between frames
-    /// (the `flat` and `gouraud` passes clear what they set).
-    pub seen: &'a [AtomicU8],
+    /// Per triangle, its `coverage::FRONT` and `DREW` bits.
+    pub facing: &'a [AtomicU8],
     /// Mask of a key's triangle bits.
     pub id_mask: u64,
+    /// The background as stored.
+    pub bg: [f32; 3],
+    /// `flat`: per triangle; `gouraud`: per vertex and side (`2 v + side`).
+    pub lit: &'a Lit,
+    /// This frame's tag in `lit`.
+    pub epoch: u32,
 }
 
-/// Image rows per parallel work item of the shading passes.
-const ROWS: usize = 16;
+/// What shading one band counted.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Shaded {
+    /// Covered pixels.
+    pub pixels: u64,
+    /// Evaluations of the lighting equation this band was the first to
+    /// need.
+    pub evaluations: u64,
+    /// What the stored values needed.
+    pub repairs: Repairs,
+}
 
-/// The covered pixels of one block of rows, as `(row << 28 | x) << 32 |
-/// triangle` (the row within the block), in row-major order.
-type Covered = Vec<u64>;
-
-/// The x bits of a [`Covered`] entry's pixel (images are at most 2^28
-/// pixels).
-const X_MASK: usize = (1 << 28) - 1;
-
-/// The per-pixel data of one block of rows: its depth keys, film colour
-/// and coverage slices, and the index of its first pixel.
-type Block<'k, 'f> = (usize, (&'k [AtomicU64], (&'f mut [f32], &'f mut [f32])));
+impl std::ops::Add for Shaded {
+    type Output = Shaded;
+    fn add(mut self, o: Shaded) -> Shaded {
+        self.pixels += o.pixels;
+        self.evaluations += o.evaluations;
+        self.repairs.merge(&o.repairs);
+        self
+    }
+}
 
 impl Frame<'_> {
-    /// Writes the image into `film`; returns the number of covered pixels,
-    /// of evaluations, and what the stored values needed.
-    ///
-    /// Pixels are shaded in image order, a block of rows per work item,
-    /// each writing its own rows of the film: no sort, no scatter. `phong`
-    /// needs one pass; `flat` and `gouraud` first find the visible
-    /// triangles (their lighting is evaluated once per triangle or vertex),
-    /// then colour the pixels they found.
-    pub fn shade(&self, mode: Mode, film: &mut Film) -> (u64, u64, Repairs) {
-        let (w, h) = (self.view.width, self.view.height);
-        if (film.width, film.height) != (w, h) {
-            *film = Film::new(w, h);
-        }
-        let mut bg_repairs = Repairs::default();
-        let background = self.r.scene.render.background.to_f64();
-        let bg = bg_repairs.store_rgb(background, (0, 0));
-        let (covered, evals, mut repairs) = match mode {
-            Mode::Phong => {
-                let (n, r) = self.each_block(film, |block| self.phong_block(block, &bg));
-                (n, n, r)
-            }
-            Mode::Flat | Mode::Gouraud => {
-                let (found, n) = self.covered(film, &bg);
-                let (evals, r) = self.colour_found(mode, &found, film);
-                (n, evals, r)
-            }
-        };
-        let uncovered = film.alpha.len() as u64 - covered;
-        repairs.saturated_values += bg_repairs.saturated_values * uncovered;
-        (covered, evals, repairs)
-    }
-
-    /// Runs `f(first pixel, block)` on every block of [`ROWS`] rows in
-    /// parallel; sums the counts and merges the repairs it returns.
-    fn each_block(
+    /// Shades one band: `keys` (its depth keys, per pixel the key of the
+    /// triangle it shows or [`EMPTY`]; all [`EMPTY`] afterwards, for the
+    /// next band), into its film rows `rgb` and `alpha`, whose first row is
+    /// image row `first_row`. Uncovered pixels get the background.
+    pub fn shade_band(
         &self,
-        film: &mut Film,
-        f: impl Fn(Block) -> (u64, Repairs) + Sync,
-    ) -> (u64, Repairs) {
-        let rows = ROWS * (self.view.width as usize).max(1);
-        self.keys
-            .par_chunks(rows)
-            .zip(
-                film.rgb
-                    .par_chunks_mut(3 * rows)
-                    .zip(film.alpha.par_chunks_mut(rows)),
-            )
-            .enumerate()
-            .map(|(b, block)| f((b * rows, block)))
-            .reduce(
-                || (0, Repairs::default()),
-                |(n, mut r), (m, q)| {
-                    r.merge(&q);
-                    (n + m, r)
-                },
-            )
-    }
-
-    /// One block in `phong` mode: every pixel shaded where it lies (the
-    /// background where nothing covers it), its depth slot emptied for the
-    /// next frame.
-    fn phong_block(&self, (first, (keys, (rgb, alpha))): Block, bg: &[f32; 3]) -> (u64, Repairs) {
+        mode: Mode,
+        first_row: usize,
+        keys: &mut [u64],
+        rgb: &mut [f32],
+        alpha: &mut [f32],
+    ) -> Shaded {
         let w = self.view.width as usize;
-        let mut repairs = Repairs::default();
-        let mut n = 0;
+        let mut out = Shaded::default();
         let mut tri = TriangleCache::default();
-        fill_background(rgb, alpha, bg);
+        // The lit colours of the last triangle: its own (flat) or its
+        // vertices' (gouraud).
+        let mut lit = (usize::MAX, [[0.0f32; 3]; 3]);
+        fill_background(rgb, alpha, &self.bg);
         for_covered(keys, w, |i, x, row, key| {
             let t = (key & self.id_mask) as usize;
-            let at = (x as u32, (first / w + row) as u32);
-            let c = self.phong(tri.get(self, t), [at.0, at.1]);
-            let c = repairs.store_rgb(c.map(f64::from), at);
+            let at = (x as u32, (first_row + row) as u32);
+            let px = [at.0, at.1];
+            let tri = tri.get(self, t);
+            if mode != Mode::Phong && lit.0 != t {
+                lit = (t, self.lit_colors(mode, tri, &mut out));
+            }
+            let c = match mode {
+                Mode::Phong => {
+                    out.evaluations += 1;
+                    self.phong(tri, px)
+                }
+                Mode::Flat => lit.1[0],
+                Mode::Gouraud => self.gouraud(tri, px, &lit.1),
+            };
+            let c = out.repairs.store_rgb(c.map(f64::from), at);
             rgb[3 * i..3 * i + 3].copy_from_slice(&c);
             alpha[i] = 1.0;
-            n += 1;
+            out.pixels += 1;
         });
-        (n, repairs)
-    }
-
-    /// For `flat` and `gouraud`: the covered pixels of every block, and
-    /// their number; on the way the film gets the background and the
-    /// coverage, the depth buffer is left empty for the next frame, and the
-    /// visible triangles are marked in `seen`.
-    fn covered(&self, film: &mut Film, bg: &[f32; 3]) -> (Vec<Covered>, u64) {
-        let w = self.view.width as usize;
-        let rows = ROWS * w.max(1);
-        let found: Vec<Covered> = self
-            .keys
-            .par_chunks(rows)
-            .zip(
-                film.rgb
-                    .par_chunks_mut(3 * rows)
-                    .zip(film.alpha.par_chunks_mut(rows)),
-            )
-            .map(|(keys, (rgb, alpha))| {
-                fill_background(rgb, alpha, bg);
-                let mut out = Vec::new();
-                let mut last = u64::MAX;
-                for_covered(keys, w, |i, x, row, key| {
-                    let t = key & self.id_mask;
-                    if t != last {
-                        self.seen[t as usize].store(1, Ordering::Relaxed);
-                        last = t;
-                    }
-                    out.push(((row << 28 | x) as u64) << 32 | t);
-                    alpha[i] = 1.0;
-                });
-                out
-            })
-            .collect();
-        let n = found.iter().map(|f| f.len() as u64).sum();
-        (found, n)
-    }
-
-    /// Colours the pixels `found` in `flat` or `gouraud` mode: the lighting
-    /// of each visible triangle (`flat`) or of each side of a vertex that a
-    /// visible triangle shows (`gouraud`), then every pixel from it.
-    /// Returns the evaluations and the repairs.
-    fn colour_found(&self, mode: Mode, found: &[Covered], film: &mut Film) -> (u64, Repairs) {
-        let mut repairs = Repairs::default();
-        let (flat, gouraud, evals) = if mode == Mode::Flat {
-            let (colors, evals) = self.flat();
-            (colors, vec![], evals)
-        } else {
-            let (colors, evals, saturated) = self.vertex_colors();
-            repairs.saturated_values += saturated;
-            (vec![], colors, evals)
-        };
-        let w = self.view.width as usize;
-        let rows = ROWS * w.max(1);
-        let r = film
-            .rgb
-            .par_chunks_mut(3 * rows)
-            .zip(found)
-            .enumerate()
-            .map(|(b, (rgb, found))| {
-                let mut repairs = Repairs::default();
-                let mut tri = TriangleCache::default();
-                for &e in found {
-                    let t = (e & 0xffff_ffff) as usize;
-                    let (x, row) = ((e >> 32) as usize & X_MASK, (e >> 60) as usize);
-                    let i = row * w + x;
-                    let at = (x as u32, (b * ROWS + row) as u32);
-                    let c = if mode == Mode::Flat {
-                        flat[t]
-                    } else {
-                        self.gouraud(tri.get(self, t), [at.0, at.1], &gouraud)
-                    };
-                    let c = repairs.store_rgb(c.map(f64::from), at);
-                    rgb[3 * i..3 * i + 3].copy_from_slice(&c);
-                }
-                repairs
-            })
-            .reduce(Repairs::default, |mut a, b| {
-                a.merge(&b);
-                a
-            });
-        repairs.merge(&r);
-        (evals, repairs)
+        out
     }
 
     /// 1 for a back face lit from behind (two-sided), else 0.
     fn side(&self, t: usize) -> usize {
-        (self.facing[t] == 0 && self.r.scene.render.two_sided) as usize
+        let front = self.facing[t].load(Ordering::Relaxed) & FRONT != 0;
+        (!front && self.r.scene.render.two_sided) as usize
     }
 
     /// Perspective-correct barycentrics of triangle `tri` at the centre of
@@ -258,13 +150,39 @@ impl Frame<'_> {
         self.eval(p, n, self.r.mesh.materials[tri.t])
     }
 
-    /// A Gouraud pixel: the vertex colours of its side, blended with the
-    /// perspective-correct barycentrics.
-    fn gouraud(&self, tri: &Tri, px: [u32; 2], colors: &[[[f32; 3]; 2]]) -> [f32; 3] {
+    /// The colours `flat` (the triangle's, first) or `gouraud` (its
+    /// vertices') shades `tri`'s pixels with.
+    fn lit_colors(&self, mode: Mode, tri: &Tri, out: &mut Shaded) -> [[f32; 3]; 3] {
+        if mode == Mode::Flat {
+            [self.flat(tri, out), [0.0; 3], [0.0; 3]]
+        } else {
+            tri.verts
+                .map(|v| self.vertex_color(v as usize, tri.side, out))
+        }
+    }
+
+    /// A flat triangle's colour, at the centroid with the geometric normal,
+    /// evaluated by the first pixel that needs it.
+    fn flat(&self, tri: &Tri, out: &mut Shaded) -> [f32; 3] {
+        let t = tri.t;
+        let (c, first) = self.lit.get(t, self.epoch, || {
+            let c = self.r.mesh.corners(t);
+            let centroid = (c[0].p + c[1].p + c[2].p) / 3.0;
+            let ng = face_normal(c.map(|v| v.p));
+            let n = if tri.side == 1 { -ng } else { ng };
+            (self.eval(centroid, n, self.r.mesh.materials[t]), ())
+        });
+        out.evaluations += first.is_some() as u64;
+        c
+    }
+
+    /// A Gouraud pixel: `colors`, its triangle's vertex colours on its side
+    /// ([`Frame::vertex_color`]), blended with the perspective-correct
+    /// barycentrics.
+    fn gouraud(&self, tri: &Tri, px: [u32; 2], colors: &[[f32; 3]; 3]) -> [f32; 3] {
         let lam = self.barycentrics(px, tri);
         let mut c = [0.0f64; 3];
-        for (k, &v) in tri.verts.iter().enumerate() {
-            let col = colors[v as usize][tri.side];
+        for (k, col) in colors.iter().enumerate() {
             for i in 0..3 {
                 c[i] += lam[k] * col[i] as f64;
             }
@@ -274,85 +192,25 @@ impl Frame<'_> {
         c.map(|x| x as f32)
     }
 
-    /// `f(t, out_t)` for each visible triangle `t` (marked in `seen`, which
-    /// this leaves clear for the next frame), in parallel, with `out`'s
-    /// entry for it; returns their number.
-    fn each_seen<T: Send>(&self, out: &mut [T], f: impl Fn(usize, &mut T) + Sync) -> u64 {
-        const CHUNK: usize = 4096;
-        out.par_chunks_mut(CHUNK)
-            .zip(self.seen.par_chunks(CHUNK))
-            .enumerate()
-            .map(|(c, (out, seen))| {
-                let mut n = 0;
-                for (k, (o, s)) in out.iter_mut().zip(seen).enumerate() {
-                    if s.load(Ordering::Relaxed) != 0 {
-                        s.store(0, Ordering::Relaxed);
-                        f(c * CHUNK + k, o);
-                        n += 1;
-                    }
-                }
-                n
-            })
-            .sum()
-    }
-
-    /// One evaluation per visible triangle, at its centroid with its
-    /// geometric normal: the colours by triangle, and their number.
-    fn flat(&self) -> (Vec<[f32; 3]>, u64) {
-        let mut colors = vec![[0.0f32; 3]; self.seen.len()];
-        let evals = self.each_seen(&mut colors, |t, out| {
-            let c = self.r.mesh.corners(t);
-            let centroid = (c[0].p + c[1].p + c[2].p) / 3.0;
-            let ng = face_normal(c.map(|v| v.p));
-            let n = if self.side(t) == 1 { -ng } else { ng };
-            *out = self.eval(centroid, n, self.r.mesh.materials[t]);
+    /// The colour of vertex `v` lit on `side` (0 front, 1 back), held at
+    /// `±f32::MAX` where infinite (so that a vertex of weight 0 adds 0 to
+    /// a pixel, not `0 * inf = NaN`), each such value counted once per
+    /// frame. A NaN is left to reach the pixels, where the film store
+    /// counts it with its place.
+    #[inline]
+    fn vertex_color(&self, v: usize, side: usize, out: &mut Shaded) -> [f32; 3] {
+        let (c, first) = self.lit.get(2 * v + side, self.epoch, || {
+            let vx = &self.r.mesh.vertices[v];
+            let sign = if side == 0 { 1.0 } else { -1.0 };
+            let c = self.eval(vx.p, vx.n_unit * sign, vx.material);
+            let held = c.iter().filter(|x| x.is_infinite()).count() as u64;
+            (c.map(|x| x.clamp(-f32::MAX, f32::MAX)), held)
         });
-        (colors, evals)
-    }
-
-    /// Per vertex, its front and back colours where needed (each side of a
-    /// vertex evaluated once, and only if a visible triangle shows it), the
-    /// number of evaluations, and of colour values held at `±f32::MAX`: an
-    /// infinite vertex colour is, so that a vertex of weight 0 adds 0 to a
-    /// pixel, not `0 * inf = NaN`. A NaN is left to reach the pixels, where
-    /// the film store counts it with its place.
-    fn vertex_colors(&self) -> (Vec<[[f32; 3]; 2]>, u64, u64) {
-        let mesh = &self.r.mesh;
-        let needed: Vec<AtomicU8> = (0..2 * mesh.vertices.len())
-            .into_par_iter()
-            .with_min_len(4096)
-            .map(|_| AtomicU8::new(0))
-            .collect();
-        let mut unused = vec![(); self.seen.len()];
-        self.each_seen(&mut unused, |t, _| {
-            let side = self.side(t);
-            for &v in &mesh.tris[t] {
-                needed[2 * v as usize + side].store(1, Ordering::Relaxed);
-            }
-        });
-        let needed: Vec<bool> = needed.into_iter().map(|n| n.into_inner() != 0).collect();
-        let saturated = AtomicU64::new(0);
-        let colors = mesh
-            .vertices
-            .par_iter()
-            .enumerate()
-            .with_min_len(1024)
-            .map(|(i, v)| {
-                let mut out = [[0.0; 3]; 2];
-                for (side, sign) in [(0, 1.0), (1, -1.0)] {
-                    if needed[2 * i + side] {
-                        out[side] = self.eval(v.p, v.n_unit * sign, v.material);
-                    }
-                }
-                for c in out.iter_mut().flatten().filter(|c| c.is_infinite()) {
-                    *c = c.clamp(-f32::MAX, f32::MAX);
-                    saturated.fetch_add(1, Ordering::Relaxed);
-                }
-                out
-            })
-            .collect();
-        let evals = needed.iter().filter(|&&x| x).count() as u64;
-        (colors, evals, saturated.into_inner())
+        if let Some(held) = first {
+            out.evaluations += 1;
+            out.repairs.saturated_values += held;
+        }
+        c
     }
 
     /// The lighting equation in f32 at `p` with unit normal `n`, the view
@@ -375,6 +233,54 @@ impl Frame<'_> {
     }
 }
 
+/// Lighting computed at most once per frame per entry (a triangle, or a
+/// vertex side), by whichever pixel needs it first: entries carry the
+/// frame that computed them, so nothing is cleared between frames.
+#[derive(Default)]
+pub(crate) struct Lit {
+    tag: Vec<AtomicU32>,
+    rgb: Vec<[AtomicU32; 3]>,
+}
+
+impl Lit {
+    /// Makes room for `n` entries, none computed for any frame after 0.
+    pub fn resize(&mut self, n: usize) {
+        if self.tag.len() != n {
+            self.tag = (0..n).map(|_| AtomicU32::new(0)).collect();
+            self.rgb = (0..n).map(|_| Default::default()).collect();
+        }
+    }
+
+    /// Entry `i`'s colour in frame `epoch` (never 0), computed by `f`
+    /// (which returns it and a count that goes with it) unless some pixel
+    /// of this frame did; the count if this call is the one that counts as
+    /// its evaluation. Two threads may compute the same entry at once: `f`
+    /// is a pure function, so they store the same bits, and only one of
+    /// them wins the tag.
+    #[inline]
+    fn get<T>(
+        &self,
+        i: usize,
+        epoch: u32,
+        f: impl FnOnce() -> ([f32; 3], T),
+    ) -> ([f32; 3], Option<T>) {
+        let (tag, rgb) = (&self.tag[i], &self.rgb[i]);
+        if tag.load(Ordering::Acquire) == epoch {
+            return (
+                rgb.each_ref()
+                    .map(|c| f32::from_bits(c.load(Ordering::Relaxed))),
+                None,
+            );
+        }
+        let (c, count) = f();
+        for (slot, v) in rgb.iter().zip(c) {
+            slot.store(v.to_bits(), Ordering::Relaxed);
+        }
+        let first = tag.swap(epoch, Ordering::AcqRel) != epoch;
+        (c, first.then_some(count))
+    }
+}
+
 /// Every pixel of a block as the background, uncovered: a fill the
 /// compiler vectorises, overwritten where a triangle covers the pixel
 /// (cheaper than deciding pixel by pixel).
@@ -394,12 +300,11 @@ fn fill_background(rgb: &mut [f32], alpha: &mut [f32], bg: &[f32; 3]) {
 /// `width` (its index `i` in the block, column and row), in order, each
 /// depth slot left empty for the next frame.
 #[inline(always)]
-fn for_covered(keys: &[AtomicU64], width: usize, mut f: impl FnMut(usize, usize, usize, u64)) {
-    for (row, line) in keys.chunks(width.max(1)).enumerate() {
-        for (x, k) in line.iter().enumerate() {
-            let key = k.load(Ordering::Relaxed);
-            if key != EMPTY {
-                k.store(EMPTY, Ordering::Relaxed);
+fn for_covered(keys: &mut [u64], width: usize, mut f: impl FnMut(usize, usize, usize, u64)) {
+    for (row, line) in keys.chunks_mut(width.max(1)).enumerate() {
+        for (x, k) in line.iter_mut().enumerate() {
+            if *k != EMPTY {
+                let key = std::mem::replace(k, EMPTY);
                 f(row * width + x, x, row, key);
             }
         }

@@ -8,6 +8,15 @@ use super::predicates::{inside, top_left};
 /// pixel; larger triangles are walked in spans.
 pub(crate) const SMALL: u32 = 16;
 
+/// Where a walk's fragments go.
+pub(crate) trait Fragments {
+    /// The fragment at pixel (`x`, `y`) with depth `inv_w`.
+    fn put(&mut self, x: u32, y: u32, inv_w: f64);
+    /// Every pixel `x0..=x1` of row `y`, all inside the triangle, their
+    /// depths [`DepthPlane::at`] the centres: one straight loop.
+    fn put_run(&mut self, y: u32, x0: u32, x1: u32, depth: &DepthPlane);
+}
+
 /// A screen triangle whose inside is where [`orient2d`] is positive on all
 /// three edges, with 1/w at the vertices.
 pub(crate) struct ScreenTriangle {
@@ -32,14 +41,14 @@ impl ScreenTriangle {
 
     /// Every covered centre of the box, each tested exactly; the depth is
     /// the barycentric blend of the vertices' 1/w.
-    pub fn each_pixel(&self, xs: [u32; 2], ys: [u32; 2], put: &mut impl FnMut(u32, u32, f64)) {
+    pub fn each_pixel(&self, xs: [u32; 2], ys: [u32; 2], out: &mut impl Fragments) {
         let iw = self.iw;
         for y in ys[0]..ys[1] + 1 {
             for x in xs[0]..xs[1] + 1 {
                 let p = [x as f64 + 0.5, y as f64 + 0.5];
                 if let Some(e) = inside(&self.edges, p) {
                     let inv_w = (e[0] * iw[0] + e[1] * iw[1] + e[2] * iw[2]) / (e[0] + e[1] + e[2]);
-                    put(x, y, inv_w);
+                    out.put(x, y, inv_w);
                 }
             }
         }
@@ -47,10 +56,11 @@ impl ScreenTriangle {
 
     /// Row by row: where each edge crosses the row is computed once; centres
     /// farther than a safe margin inside all edges are covered without a
-    /// test, those near a crossing get the exact per-pixel test, so the
-    /// result is the same as [`Self::each_pixel`]'s. The depth is the plane
-    /// of 1/w over the screen, clamped to the vertices' range.
-    pub fn each_span(&self, xs: [u32; 2], ys: [u32; 2], put: &mut impl FnMut(u32, u32, f64)) {
+    /// test, in one run per row, those near a crossing get the exact
+    /// per-pixel test, so the result is the same as [`Self::each_pixel`]'s.
+    /// The depth is the plane of 1/w over the screen, clamped to the
+    /// vertices' range.
+    pub fn each_span(&self, xs: [u32; 2], ys: [u32; 2], out: &mut impl Fragments) {
         let s = self.s;
         let scale = s.iter().flatten().fold(1.0f64, |m, c| m.max(c.abs()));
         // Crossings are computed to a few ulps of `scale`; 1e-9 is millions
@@ -67,12 +77,39 @@ impl ScreenTriangle {
             if hi < lo as f64 {
                 continue;
             }
-            for x in lo..hi as u32 + 1 {
+            let hi = hi as u32;
+            let sure = |x: u32| {
                 let px = x as f64 + 0.5;
-                let sure = px > span.sure[0] && px < span.sure[1];
-                if sure || inside(&self.edges, [px, py]).is_some() {
-                    put(x, y, depth.at(px, py));
+                px > span.sure[0] && px < span.sure[1]
+            };
+            let mut exact = |x: u32| {
+                let px = x as f64 + 0.5;
+                if sure(x) || inside(&self.edges, [px, py]).is_some() {
+                    out.put(x, y, depth.at(px, py));
                 }
+            };
+            // The centres left of the sure part, tested; then the sure
+            // part in one run; then the rest, tested.
+            let mut x = lo;
+            while x <= hi && !sure(x) {
+                exact(x);
+                x += 1;
+            }
+            // The sure centres are an interval: its end from the crossing,
+            // then settled by the test itself.
+            let guess = fast_floor((span.sure[1] - 0.5).min(hi as f64)) + 1.0;
+            let mut end = if guess > x as f64 { guess as u32 } else { x };
+            while end > x && !sure(end - 1) {
+                end -= 1;
+            }
+            while end <= hi && sure(end) {
+                end += 1;
+            }
+            for x in end..hi + 1 {
+                exact(x);
+            }
+            if x < end {
+                out.put_run(y, x, end - 1, &depth);
             }
         }
     }
@@ -117,7 +154,7 @@ struct RowSpan {
 }
 
 /// 1/w as an affine function of the image position.
-struct DepthPlane {
+pub(crate) struct DepthPlane {
     origin: [f64; 2],
     base: f64,
     grad: [f64; 2],
@@ -141,8 +178,9 @@ impl DepthPlane {
         }
     }
 
+    /// 1/w at (`px`, `py`).
     #[inline(always)]
-    fn at(&self, px: f64, py: f64) -> f64 {
+    pub(crate) fn at(&self, px: f64, py: f64) -> f64 {
         let v =
             self.base + (px - self.origin[0]) * self.grad[0] + (py - self.origin[1]) * self.grad[1];
         // A sliver's gradient is ill-conditioned; the true value is a blend.
