@@ -866,3 +866,39 @@ fn render_json_has_the_documented_keys() {
     assert_eq!(obj["saturated_values"].as_u64(), Some(0));
     assert!(stderr(&out).is_empty(), "no warning");
 }
+
+/// A colour beyond f32 (a finite ambient term whose f32 product
+/// overflows) is held at `f32::MAX` and counted once per pixel and
+/// channel, in `flat` (one colour for a run of pixels) as in `phong` (one
+/// evaluation per pixel).
+#[test]
+fn an_overflowing_colour_is_counted_once_per_pixel_and_channel() {
+    let src = SceneText::new()
+        .camera([0.0, 0.0, 5.0], [0.0, 0.0, 0.0], 40.0, 64, 48)
+        .render("ambient = [10.0, 10.0, 10.0]")
+        .light(directional([0.0, 0.0, 1.0]).color([0.5, 0.5, 0.5]))
+        .material(material("hot").ka([3e38, 3e38, 3e38]).kd([0.5, 0.5, 0.5]))
+        .object(
+            sphere()
+                .center([0.0, 0.0, 0.0])
+                .radius(1.2)
+                .ico(2)
+                .material("hot"),
+        )
+        .build();
+    let s = scene(&src);
+    let g = Geometry::build(&s, true);
+    for mode in [Mode::Flat, Mode::Phong] {
+        let (film, stats) = Rasterizer::new(&s, &g).draw(mode);
+        let covered = film.alpha.iter().filter(|&&a| a == 1.0).count() as u64;
+        assert!(covered > 500, "{covered} pixels covered");
+        assert_eq!(stats.pixels_shaded, covered);
+        assert_eq!(stats.repairs.saturated_values, 3 * covered, "{mode:?}");
+        assert_eq!(stats.repairs.nan_values, 0);
+        for (rgb, &a) in film.rgb.chunks_exact(3).zip(&film.alpha) {
+            if a == 1.0 {
+                assert_eq!(rgb, [f32::MAX; 3]);
+            }
+        }
+    }
+}

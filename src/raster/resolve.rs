@@ -82,27 +82,39 @@ impl Frame<'_> {
         // The lit colours of the last triangle: its own (flat) or its
         // vertices' (gouraud).
         let mut lit = (usize::MAX, [[0.0f32; 3]; 3]);
-        fill_background(rgb, alpha, &self.bg);
-        for_covered(keys, w, |i, x, row, key| {
-            let t = (key & self.id_mask) as usize;
-            let at = (x as u32, (first_row + row) as u32);
-            let px = [at.0, at.1];
+        fill_background(rgb, alpha, &self.bg, w);
+        for_runs(keys, w, self.id_mask, |i, x, row, t, len| {
+            let y = (first_row + row) as u32;
             let tri = tri.get(self, t);
             if mode != Mode::Phong && lit.0 != t {
                 lit = (t, self.lit_colors(mode, tri, &mut out));
             }
-            let c = match mode {
-                Mode::Phong => {
-                    out.evaluations += 1;
-                    self.phong(tri, px)
+            let rgb = &mut rgb[3 * i..3 * (i + len)];
+            if mode == Mode::Flat {
+                // One colour for the run: stored once, its repairs counted
+                // for every pixel (the first NaN is the run's first pixel).
+                let mut once = Repairs::default();
+                let c = once.store_rgb(lit.1[0].map(f64::from), (x as u32, y));
+                once.nan_values *= len as u64;
+                once.saturated_values *= len as u64;
+                out.repairs.merge(&once);
+                for p in rgb.chunks_exact_mut(3) {
+                    p.copy_from_slice(&c);
                 }
-                Mode::Flat => lit.1[0],
-                Mode::Gouraud => self.gouraud(tri, px, &lit.1),
-            };
-            let c = out.repairs.store_rgb(c.map(f64::from), at);
-            rgb[3 * i..3 * i + 3].copy_from_slice(&c);
-            alpha[i] = 1.0;
-            out.pixels += 1;
+            } else {
+                for (k, p) in rgb.chunks_exact_mut(3).enumerate() {
+                    let px = [(x + k) as u32, y];
+                    let c = if mode == Mode::Phong {
+                        out.evaluations += 1;
+                        self.phong(tri, px)
+                    } else {
+                        self.gouraud(tri, px, &lit.1)
+                    };
+                    p.copy_from_slice(&out.repairs.store_rgb(c.map(f64::from), (px[0], y)));
+                }
+            }
+            alpha[i..i + len].fill(1.0);
+            out.pixels += len as u64;
         });
         out
     }
@@ -281,32 +293,60 @@ impl Lit {
     }
 }
 
-/// Every pixel of a block as the background, uncovered: a fill the
-/// compiler vectorises, overwritten where a triangle covers the pixel
-/// (cheaper than deciding pixel by pixel).
-fn fill_background(rgb: &mut [f32], alpha: &mut [f32], bg: &[f32; 3]) {
-    let four: [f32; 12] = std::array::from_fn(|k| bg[k % 3]);
-    let mut quads = rgb.chunks_exact_mut(12);
-    for q in &mut quads {
-        q.copy_from_slice(&four);
-    }
-    for p in quads.into_remainder().chunks_exact_mut(3) {
+/// Every pixel of a block of rows `width` wide as the background,
+/// uncovered, overwritten later where a triangle covers the pixel (cheaper
+/// than deciding pixel by pixel): the first row pixel by pixel, the others
+/// copied from it (memcpy's wide stores, where a loop storing three floats
+/// a pixel would not be vectorised).
+fn fill_background(rgb: &mut [f32], alpha: &mut [f32], bg: &[f32; 3], width: usize) {
+    let row = (3 * width).max(3);
+    let (first, rest) = rgb.split_at_mut(row.min(rgb.len()));
+    for p in first.chunks_exact_mut(3) {
         p.copy_from_slice(bg);
+    }
+    for r in rest.chunks_mut(row) {
+        r.copy_from_slice(&first[..r.len()]);
     }
     alpha.fill(0.0);
 }
 
-/// `f(i, x, row, key)` for every covered pixel of a block of rows of
-/// `width` (its index `i` in the block, column and row), in order, each
-/// depth slot left empty for the next frame.
+/// `f(i, x, row, t, len)` for every run of `len` covered pixels of a row
+/// showing the same triangle `t` (its key's bits under `id_mask`), in
+/// image order, in a block of rows of `width` (`i` the run's first pixel's
+/// index in the block, `x` its column); each depth slot is left empty for
+/// the next frame.
 #[inline(always)]
-fn for_covered(keys: &mut [u64], width: usize, mut f: impl FnMut(usize, usize, usize, u64)) {
+fn for_runs(
+    keys: &mut [u64],
+    width: usize,
+    id_mask: u64,
+    mut f: impl FnMut(usize, usize, usize, usize, usize),
+) {
     for (row, line) in keys.chunks_mut(width.max(1)).enumerate() {
-        for (x, k) in line.iter_mut().enumerate() {
-            if *k != EMPTY {
-                let key = std::mem::replace(k, EMPTY);
-                f(row * width + x, x, row, key);
+        let mut x = 0;
+        while x < line.len() {
+            if line[x] == EMPTY {
+                // Eight empty slots at a time (an AND of eight, which
+                // vectorises), then one at a time.
+                while x + 8 <= line.len()
+                    && line[x..x + 8].iter().fold(EMPTY, |a, &k| a & k) == EMPTY
+                {
+                    x += 8;
+                }
+                while x < line.len() && line[x] == EMPTY {
+                    x += 1;
+                }
+                continue;
             }
+            // EMPTY's triangle bits are all ones, which no triangle has, so
+            // a run stops at an empty slot too.
+            let t = line[x] & id_mask;
+            let start = x;
+            while x < line.len() && line[x] & id_mask == t {
+                line[x] = EMPTY;
+                x += 1;
+            }
+            f(row * width + start, start, row, t as usize, x - start);
         }
     }
 }
