@@ -101,15 +101,13 @@ impl Frame<'_> {
                 for p in rgb.chunks_exact_mut(3) {
                     p.copy_from_slice(&c);
                 }
+            } else if mode == Mode::Gouraud {
+                self.gouraud_run(tri, x, y, &lit.1, rgb, &mut out.repairs);
             } else {
                 for (k, p) in rgb.chunks_exact_mut(3).enumerate() {
                     let px = [(x + k) as u32, y];
-                    let c = if mode == Mode::Phong {
-                        out.evaluations += 1;
-                        self.phong(tri, px)
-                    } else {
-                        self.gouraud(tri, px, &lit.1)
-                    };
+                    out.evaluations += 1;
+                    let c = self.phong(tri, px);
                     p.copy_from_slice(&out.repairs.store_rgb(c.map(f64::from), (px[0], y)));
                 }
             }
@@ -204,6 +202,40 @@ impl Frame<'_> {
         c.map(|x| x as f32)
     }
 
+    /// [`Frame::gouraud`] for a run of pixels of `tri` (row `y`, from
+    /// column `x`; `rgb` is theirs), stored: the same operations on each
+    /// pixel, four pixels at a time in arrays so that they vectorise, the
+    /// row's terms computed once.
+    #[inline(always)]
+    fn gouraud_run(
+        &self,
+        tri: &Tri,
+        x: usize,
+        y: u32,
+        colors: &[[f32; 3]; 3],
+        rgb: &mut [f32],
+        repairs: &mut Repairs,
+    ) {
+        let (w, h) = (self.view.width as f64, self.view.height as f64);
+        let ny = 1.0 - 2.0 * (y as f64 + 0.5) / h;
+        let b = tri.clip.map(|c| c[1] - ny * c[2]);
+        let col = colors.map(|c| c.map(f64::from));
+        for (q, out) in rgb.chunks_mut(12).enumerate() {
+            let x0 = x + 4 * q;
+            // Lanes past the run compute a pixel nobody stores.
+            let nx = std::array::from_fn(|j| 2.0 * ((x0 + j) as f64 + 0.5) / w - 1.0);
+            let c = gouraud4(nx, b, &tri.clip, &col);
+            for (j, p) in out.chunks_exact_mut(3).enumerate() {
+                if c[j].iter().all(|v| v.is_finite()) {
+                    p.copy_from_slice(&c[j]);
+                } else {
+                    let at = ((x0 + j) as u32, y);
+                    p.copy_from_slice(&repairs.store_rgb(c[j].map(f64::from), at));
+                }
+            }
+        }
+    }
+
     /// The colour of vertex `v` lit on `side` (0 front, 1 back), held at
     /// `±f32::MAX` where infinite (so that a vertex of weight 0 adds 0 to
     /// a pixel, not `0 * inf = NaN`), each such value counted once per
@@ -243,6 +275,39 @@ impl Frame<'_> {
         let c = (r.shade)(r, &sp, material);
         [c.x, c.y, c.z]
     }
+}
+
+/// [`Frame::barycentrics`] and [`Frame::gouraud`] at four pixels of a row
+/// (NDC x `nx`, the row's `b`), lane by lane the same operations in the
+/// same order.
+#[inline(always)]
+fn gouraud4(nx: [f64; 4], b: [f64; 3], v: &[[f64; 3]; 3], col: &[[f64; 3]; 3]) -> [[f32; 3]; 4] {
+    use std::array::from_fn;
+    let a: [[f64; 4]; 3] = from_fn(|k| from_fn(|j| v[k][0] - nx[j] * v[k][2]));
+    let l: [[f64; 4]; 3] = [
+        from_fn(|j| a[1][j] * b[2] - a[2][j] * b[1]),
+        from_fn(|j| a[2][j] * b[0] - a[0][j] * b[2]),
+        from_fn(|j| a[0][j] * b[1] - a[1][j] * b[0]),
+    ];
+    let sum: [f64; 4] = from_fn(|j| l[0][j] + l[1][j] + l[2][j]);
+    let lam: [[f64; 4]; 3] = from_fn(|k| {
+        from_fn(|j| {
+            if sum[j].is_normal() {
+                l[k][j] / sum[j]
+            } else {
+                1.0 / 3.0
+            }
+        })
+    });
+    from_fn(|j| {
+        from_fn(|i| {
+            let mut c = 0.0f64;
+            for k in 0..3 {
+                c += lam[k][j] * col[k][i];
+            }
+            c as f32
+        })
+    })
 }
 
 /// Lighting computed at most once per frame per entry (a triangle, or a
