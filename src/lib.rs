@@ -32,12 +32,16 @@
 
 pub mod accel;
 pub mod aov;
+pub mod budget;
 pub mod bvhbench;
 pub mod camera;
+pub mod cancel;
+pub mod corpus;
 pub mod error;
 pub mod export;
 pub mod film;
 pub mod geometry;
+pub mod gpu;
 pub mod light;
 pub mod lighting;
 pub mod oracle;
@@ -54,6 +58,7 @@ pub mod scene;
 pub mod threads;
 mod timing;
 
+pub use cancel::Cancel;
 pub use error::{Error, Result};
 pub use film::Film;
 pub use pipeline::Prepared;

@@ -266,7 +266,7 @@ fn a_missing_mesh_is_a_clear_error_with_exit_code_2() {
     assert!(err.to_string().contains("/nonexistent/mesh.obj"), "{err}");
     let out = phongref(&["bvh-bench", "/nonexistent/mesh.obj"]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(stderr(&out).contains("no such mesh file"));
+    assert!(stderr(&out).contains("No such file or directory"));
 }
 
 #[test]

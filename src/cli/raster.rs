@@ -3,16 +3,24 @@
 use std::time::Instant;
 
 use phongref::geometry::Geometry;
-use phongref::pipeline::exr_attributes;
 use phongref::raster::{Mode, Rasterizer, TimedFrames};
 use phongref::scene::Scene;
 use phongref::{Error, Result};
 
-use super::args::{self, RasterArgs};
+use super::args::{self, BackendArg, RasterArgs};
 use super::output::{self, Progress};
 
-/// Draws the frames, writes the EXR (and PNG) and prints the summary.
+/// Draws the frames, writes the EXR (and PNG) and prints the summary; on
+/// the GPU with `--backend wgpu`.
 pub fn run(args: RasterArgs) -> Result<()> {
+    if args.backend == BackendArg::Wgpu {
+        return super::raster_gpu::run(args);
+    }
+    if args.adapter.is_some() {
+        return Err(Error::Usage(
+            "--adapter chooses a GPU: it needs --backend wgpu".into(),
+        ));
+    }
     let mode: Mode = args.mode.into();
     let (exr, png) = output::image_paths(&args.scene, &args.out, &format!("-{mode}"))?;
     if args.repeat == 0 {
@@ -22,6 +30,8 @@ pub fn run(args: RasterArgs) -> Result<()> {
     let ((scene, timed, load_s), threads) = phongref::threads::with_threads(threads, || {
         let start = Instant::now();
         let scene = Scene::load(&args.scene)?;
+        let estimate = phongref::budget::Estimate::raster(&scene);
+        estimate.check()?;
         for out in std::iter::once(exr.as_path()).chain(png.as_deref()) {
             output::not_an_input(out, scene.input_files())?;
         }
@@ -29,11 +39,15 @@ pub fn run(args: RasterArgs) -> Result<()> {
         let rasterizer = Rasterizer::new(&scene, &geometry);
         if args.explain {
             output::explain(&rasterizer.plan().explain(), args.out.json);
+            output::explain_estimate(&estimate, args.out.json);
         }
         let load_s = start.elapsed().as_secs_f64();
         let progress = Progress::new(args.repeat as u64);
-        let timed = rasterizer.draw_timed(mode, args.repeat, &|| progress.inc(1));
+        let cancel = super::cancel_token();
+        let timed =
+            rasterizer.draw_timed_cancellable(mode, args.repeat, &|| progress.inc(1), cancel);
         progress.finish();
+        let timed = timed?;
         drop(rasterizer);
         Ok((scene, timed, load_s))
     })
@@ -42,13 +56,18 @@ pub fn run(args: RasterArgs) -> Result<()> {
         "raster mode={mode} two_sided={} precision=f32 shadows=false",
         scene.render.two_sided
     );
-    timed
-        .film
-        .write_exr(&exr, &exr_attributes(&scene, &described))?;
-    if let Some(png) = &png {
-        timed.film.write_png(png, args.out.srgb)?;
+    let paths = (exr.as_path(), png.as_deref());
+    output::write_images(
+        &timed.film,
+        &timed.stats.repairs,
+        &scene,
+        &described,
+        paths,
+        args.out.srgb,
+    )?;
+    if args.explain {
+        output::explain_peak(args.out.json);
     }
-    output::warn_repairs(&timed.stats.repairs);
     if args.out.json {
         println!("{}", json(mode, &timed, load_s, threads));
     } else {

@@ -36,6 +36,7 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
+use crate::cancel::Cancel;
 use crate::film::{Film, Repairs};
 use crate::geometry::Geometry;
 use crate::light::Light;
@@ -45,8 +46,14 @@ use crate::real::V3;
 use crate::sampling::{hash4, stratified, unit2};
 use crate::scene::Scene;
 
-use coverage::{Coverage, Viewport, BAND, EMPTY};
-use mesh::IndexedMesh;
+use coverage::{Coverage, Viewport, EMPTY};
+// Their sizes are memory costs (`crate::budget`).
+pub(crate) use coverage::ClipVertex;
+pub(crate) use coverage::BAND;
+pub(crate) use mesh::IndexedMesh;
+pub(crate) use mesh::Vertex;
+#[cfg(feature = "gpu")]
+pub(crate) use resolve::face_normal;
 
 /// A rasterizer shading mode (docs/scene-format.md, "Shading modes of the
 /// rasterizer").
@@ -148,7 +155,7 @@ fn shade_kernel<K: Kernel>(r: &Rasterizer, sp: &ShadingPoint<f32>, material: u32
         sp,
         &r.materials[material as usize],
         &env,
-        |li, s| r.light_uv[li][s as usize],
+        |li, s| Some(r.light_uv[li][s as usize]),
         |_, _, _| 1.0,
     )
 }
@@ -188,6 +195,28 @@ pub fn light_sample_uv(light: usize, s: u32, n: u32) -> [f64; 2] {
     )
 }
 
+/// Per light, its fixed area-light sample positions in f32 (empty for
+/// lights that are not area lights): what every rasterizer evaluates them
+/// at, the CPU's and the GPU's.
+pub(crate) fn fixed_light_samples<R>(lights: &[Light<R>]) -> Vec<Vec<[f32; 2]>>
+where
+    R: crate::real::Real,
+{
+    lights
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            if !l.is_area() {
+                return Vec::new();
+            }
+            let n = l.samples.max(1);
+            (0..n)
+                .map(|s| light_sample_uv(i, s, n).map(|x| x as f32))
+                .collect()
+        })
+        .collect()
+}
+
 impl<'a> Rasterizer<'a> {
     /// Prepares `geometry` (built from `scene` with tessellated spheres;
     /// analytic spheres in `geometry.spheres` are not drawn).
@@ -208,19 +237,7 @@ impl<'a> Rasterizer<'a> {
 
     fn with_plan(scene: &'a Scene, geometry: &Geometry, plan: Plan) -> Self {
         let lights: Vec<Light<f32>> = scene.lights.iter().map(|l| l.cast()).collect();
-        let light_uv = lights
-            .iter()
-            .enumerate()
-            .map(|(i, l)| {
-                if !l.is_area() {
-                    return Vec::new();
-                }
-                let n = l.samples.max(1);
-                (0..n)
-                    .map(|s| light_sample_uv(i, s, n).map(|x| x as f32))
-                    .collect()
-            })
-            .collect();
+        let light_uv = fixed_light_samples(&lights);
         Rasterizer {
             scene,
             mesh: IndexedMesh::build(geometry),
@@ -255,12 +272,35 @@ impl<'a> Rasterizer<'a> {
     /// what a GL program measures for a frame, the vertex transform to the
     /// last shaded pixel. `progress` is called after each frame.
     pub fn draw_timed(&self, mode: Mode, frames: u32, progress: &dyn Fn()) -> TimedFrames {
+        self.frames(mode, frames, progress, &Cancel::new())
+    }
+
+    /// [`Rasterizer::draw_timed`] that stops soon after `cancel` is set (it
+    /// checks between frames and between a frame's passes) and then returns
+    /// [`crate::Error::Cancelled`] instead of an unfinished image.
+    pub fn draw_timed_cancellable(
+        &self,
+        mode: Mode,
+        frames: u32,
+        progress: &dyn Fn(),
+        cancel: &Cancel,
+    ) -> crate::Result<TimedFrames> {
+        let timed = self.frames(mode, frames, progress, cancel);
+        cancel.check()?;
+        Ok(timed)
+    }
+
+    /// `frames` timed frames, fewer once `cancel` is set.
+    fn frames(&self, mode: Mode, frames: u32, progress: &dyn Fn(), cancel: &Cancel) -> TimedFrames {
         let mut film = Film::new(0, 0);
         let mut stats = RasterStats::default();
         let mut times = Vec::with_capacity(frames as usize);
         for _ in 0..frames.max(1) {
+            if cancel.is_cancelled() {
+                break;
+            }
             let start = std::time::Instant::now();
-            stats = self.draw_into(mode, &mut film);
+            stats = self.frame(mode, &mut film, cancel);
             times.push(start.elapsed().as_secs_f64() * 1e3);
             progress();
         }
@@ -274,6 +314,12 @@ impl<'a> Rasterizer<'a> {
     /// Draws one frame in `mode` into `film` (resized to the camera's image
     /// if needed, every pixel rewritten), reusing its memory.
     pub fn draw_into(&self, mode: Mode, film: &mut Film) -> RasterStats {
+        self.frame(mode, film, &Cancel::new())
+    }
+
+    /// [`Rasterizer::draw_into`], given up between passes once `cancel` is
+    /// set (the film is then unfinished).
+    fn frame(&self, mode: Mode, film: &mut Film, cancel: &Cancel) -> RasterStats {
         let view = Viewport::new(&self.scene.camera);
         let pixels = view.width as usize * view.height as usize;
         let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
@@ -305,6 +351,11 @@ impl<'a> Rasterizer<'a> {
         let bg = bg_repairs.store_rgb(self.scene.render.background.to_f64(), (0, 0));
         let cov = self.coverage(&view, &scratch.verts, &scratch.clip);
         let bins = cov.bin();
+        if cancel.is_cancelled() {
+            // Nothing is drawn yet: the band depth buffers are untouched
+            // (EMPTY) for the next frame.
+            return RasterStats::default();
+        }
         let frame = resolve::Frame {
             r: self,
             view: &view,

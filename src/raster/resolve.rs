@@ -186,26 +186,11 @@ impl Frame<'_> {
         c
     }
 
-    /// A Gouraud pixel: `colors`, its triangle's vertex colours on its side
-    /// ([`Frame::vertex_color`]), blended with the perspective-correct
-    /// barycentrics.
-    fn gouraud(&self, tri: &Tri, px: [u32; 2], colors: &[[f32; 3]; 3]) -> [f32; 3] {
-        let lam = self.barycentrics(px, tri);
-        let mut c = [0.0f64; 3];
-        for (k, col) in colors.iter().enumerate() {
-            for i in 0..3 {
-                c[i] += lam[k] * col[i] as f64;
-            }
-        }
-        // Beyond f32's range this rounds to infinity, which the film store
-        // saturates and counts; NaN passes through to be counted.
-        c.map(|x| x as f32)
-    }
-
-    /// [`Frame::gouraud`] for a run of pixels of `tri` (row `y`, from
-    /// column `x`; `rgb` is theirs), stored: the same operations on each
-    /// pixel, four pixels at a time in arrays so that they vectorise, the
-    /// row's terms computed once.
+    /// Gouraud pixels: a run of pixels of `tri` (row `y`, from column `x`;
+    /// `rgb` is theirs), each `colors` (its vertex colours on its side,
+    /// [`Frame::vertex_color`]) blended with the perspective-correct
+    /// barycentrics ([`gouraud4`]), stored. Four pixels at a time in arrays
+    /// so that they vectorise, the row's terms computed once.
     #[inline(always)]
     fn gouraud_run(
         &self,
@@ -277,9 +262,11 @@ impl Frame<'_> {
     }
 }
 
-/// [`Frame::barycentrics`] and [`Frame::gouraud`] at four pixels of a row
-/// (NDC x `nx`, the row's `b`), lane by lane the same operations in the
-/// same order.
+/// [`Frame::barycentrics`] at four pixels of a row (NDC x `nx`, the row's
+/// `b`), lane by lane the same operations in the same order, and the blend
+/// of the vertex colours `col` with them in f64. Beyond f32's range a
+/// value rounds to infinity, which the film store saturates and counts;
+/// NaN passes through to be counted.
 #[inline(always)]
 fn gouraud4(nx: [f64; 4], b: [f64; 3], v: &[[f64; 3]; 3], col: &[[f64; 3]; 3]) -> [[f32; 3]; 4] {
     use std::array::from_fn;
@@ -460,6 +447,6 @@ impl TriangleCache {
 }
 
 /// The unit geometric normal of a triangle (zero if degenerate).
-fn face_normal(p: [DVec3; 3]) -> DVec3 {
+pub(crate) fn face_normal(p: [DVec3; 3]) -> DVec3 {
     (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero()
 }

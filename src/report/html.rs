@@ -19,8 +19,21 @@ fn g(v: f64) -> String {
 fn renderer_name(r: &str) -> &str {
     match r {
         "raycast_mesh" => "ray cast of the mesh",
+        "wgpu_flat" => "wgpu flat",
+        "wgpu_gouraud" => "wgpu gouraud",
+        "wgpu_phong" => "wgpu phong",
         r => r,
     }
+}
+
+/// The renderers of the image grid, in its column order: the wgpu modes
+/// only when the report has them.
+fn grid_renderers(report: &Report) -> Vec<&'static str> {
+    let mut r = vec!["raycast_mesh", "flat", "gouraud", "phong"];
+    if report.modes.iter().any(|m| m.renderer.starts_with("wgpu_")) {
+        r.extend(["wgpu_flat", "wgpu_gouraud", "wgpu_phong"]);
+    }
+    r
 }
 
 /// The rows of every table: header, then cells.
@@ -71,6 +84,9 @@ impl Table {
 
 fn tessellation(report: &Report, row: &ModeRow) -> String {
     let level = &report.levels[row.level];
+    if level.triangles == level.mesh_triangles {
+        return level.label(); // OBJ meshes only: no plane grid to state
+    }
     format!(
         "{}; planes {}x{}",
         level.label(),
@@ -182,7 +198,7 @@ fn summary(report: &Report) -> String {
     let s = &report.scene;
     format!(
         "Scene `{}` ({} x {}, {}, {} lights, {} objects; SHA-256 {}), phongref {}, {} build, \
-         {} threads, {} s in all{}.\n\nTimes: {}.\n",
+         {} threads, {} s in all{}.\n\nTimes: {}.\n\n{}\n",
         s.file,
         s.width,
         s.height,
@@ -199,7 +215,8 @@ fn summary(report: &Report) -> String {
         } else {
             ""
         },
-        report.timing
+        report.timing,
+        report.gpu.text()
     )
 }
 
@@ -209,6 +226,35 @@ so tessellation and interpolation error together; *vs mesh*: against the ray cas
 triangles drawn, so interpolation error alone. *ray cast of the mesh* vs analytic is the \
 tessellation error alone. At each level every sphere is a uv sphere of stacks x 2 stacks and \
 every plane a grid of n x n quads.";
+
+/// [`MODES_TEXT`], and for a scene with OBJ meshes how their levels were
+/// made.
+fn modes_text(report: &Report) -> String {
+    let mut s = MODES_TEXT.to_string();
+    if let Some(lod) = &report.lod {
+        let counts: Vec<String> = lod
+            .meshes
+            .iter()
+            .map(|(i, n)| {
+                let n: Vec<String> = n.iter().map(|c| c.to_string()).collect();
+                format!("object {i}: {} triangles", n.join(" / "))
+            })
+            .collect();
+        let _ = write!(
+            s,
+            " Each OBJ mesh is simplified to a fraction of its triangles at each level \
+             (the reference is always the full mesh, so *ray cast of the mesh* vs analytic is \
+             the simplification error alone): {}; {}; at least {} triangles per mesh; {} s in all. \
+             A level marked *stalled* kept more than 10 % over its target: the simplifier could \
+             not collapse further without breaking the mesh.",
+            counts.join("; "),
+            lod.simplifier,
+            lod.floor,
+            g(lod.simplify_s)
+        );
+    }
+    s
+}
 
 fn reference_text(report: &Report) -> String {
     let mut s = String::from(
@@ -237,7 +283,7 @@ pub(super) fn markdown(report: &Report) -> String {
     let mut s = format!("# phongref report: {}\n\n", report.scene.name);
     s += &summary(report);
     s += "\n## Shading modes against the references\n\n";
-    s += MODES_TEXT;
+    s += &modes_text(report);
     s += "\n\n";
     s += &modes_table(report).markdown();
     s += "\n![error against run time](error_vs_time.png)\n";
@@ -426,7 +472,7 @@ pub(super) fn page(report: &Report) -> String {
     s += "<p>Each point is one tessellation level, labelled with its triangle count; lower is \
           more accurate, left is faster. The vertical line is the analytic ray cast's time.</p>\n";
     s += "<h2>Shading modes against the references</h2>\n";
-    let _ = writeln!(s, "<p>{}</p>", prose(MODES_TEXT));
+    let _ = writeln!(s, "<p>{}</p>", prose(&modes_text(report)));
     s += &modes_table(report).html();
     s += "<h2>The reference</h2>\n";
     let _ = writeln!(s, "<p>{}</p>", prose(&reference_text(report)));
@@ -477,8 +523,8 @@ pub(super) fn page(report: &Report) -> String {
         fmt_g(MODE_HEATMAP_MAX, 3)
     );
     s += "<table class=\"grid\">\n<tr><th>level</th>";
-    let renderers = ["raycast_mesh", "flat", "gouraud", "phong"];
-    for r in renderers {
+    let renderers = grid_renderers(report);
+    for &r in &renderers {
         let _ = write!(s, "<th>{}</th>", renderer_name(r));
     }
     s += "</tr>\n";
@@ -498,7 +544,7 @@ pub(super) fn page(report: &Report) -> String {
                     count_label(level.triangles)
                 );
             }
-            for renderer in renderers {
+            for &renderer in &renderers {
                 s += "<td>";
                 if let Some(src) = report.row(renderer, li).and_then(pick) {
                     s += &img(src, what);
@@ -530,7 +576,16 @@ pub fn summary_text(report: &Report, dir: &std::path::Path) -> String {
             first.triangles, last.triangles
         );
         let (fi, li) = (0, report.levels.len() - 1);
-        for r in ["flat", "gouraud", "phong", "raycast_mesh"] {
+        let renderers = [
+            "flat",
+            "gouraud",
+            "phong",
+            "wgpu_flat",
+            "wgpu_gouraud",
+            "wgpu_phong",
+            "raycast_mesh",
+        ];
+        for r in renderers {
             if let (Some(a), Some(b)) = (report.row(r, fi), report.row(r, li)) {
                 let _ = writeln!(
                     s,

@@ -21,7 +21,10 @@
 //! `convergence.{svg,png}`, the images and heatmaps, and `index.html`.
 
 mod glyphs;
+mod gpu;
+pub use gpu::GpuNote;
 mod html;
+pub mod lod;
 pub use html::summary_text;
 mod plot;
 mod stages;
@@ -32,6 +35,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use crate::cancel::Cancel;
 use crate::error::{Error, Result};
 use crate::film::{Film, Repairs};
 use crate::geometry::Geometry;
@@ -85,6 +89,17 @@ pub struct Config {
     /// Samples per area light of the analytic reference, for scenes that
     /// have area lights (the rasterizer uses the scene's own count).
     pub area_reference_samples: u32,
+    /// Fractions of each OBJ mesh's triangles the mesh levels keep
+    /// (`None`: halvings down to [`Config::lod_floor`]).
+    pub lod_ratios: Option<Vec<f64>>,
+    /// The fewest triangles a mesh level keeps (unless the mesh has fewer).
+    pub lod_floor: usize,
+    /// Draw every mode on the GPU too (wgpu), when an adapter is present.
+    pub gpu: bool,
+    /// Stops the report soon after it is set ([`run`] then returns
+    /// [`crate::Error::Cancelled`]; files already written stay).
+    #[serde(skip)]
+    pub cancel: Cancel,
 }
 
 impl Config {
@@ -102,6 +117,10 @@ impl Config {
                 light_reference: 1024,
                 convergence_pixels: 2048,
                 area_reference_samples: 256,
+                lod_ratios: None,
+                lod_floor: lod::DEFAULT_FLOOR,
+                gpu: true,
+                cancel: Cancel::new(),
             }
         } else {
             Config {
@@ -115,6 +134,10 @@ impl Config {
                 light_reference: 4096,
                 convergence_pixels: 8192,
                 area_reference_samples: 1024,
+                lod_ratios: None,
+                lod_floor: lod::DEFAULT_FLOOR,
+                gpu: true,
+                cancel: Cancel::new(),
             }
         }
     }
@@ -175,7 +198,8 @@ pub fn errors(reference: &Film, image: &Film) -> Result<Errors> {
     Ok(Errors::from(&m))
 }
 
-/// One tessellation level.
+/// One level: a tessellation of the analytic shapes and, in a scene with
+/// OBJ meshes, a level of detail of each mesh.
 #[derive(Clone, Debug, Serialize)]
 pub struct Level {
     /// uv stacks of every sphere (slices are twice that).
@@ -184,15 +208,64 @@ pub struct Level {
     pub plane_grid: u32,
     /// Triangles of the scene's spheres.
     pub sphere_triangles: u64,
+    /// Fraction of each OBJ mesh's triangles kept (`None`: no mesh).
+    pub lod_ratio: Option<f64>,
+    /// Triangles of the scene's OBJ meshes at this level.
+    pub mesh_triangles: u64,
+    /// True when the simplifier stopped short of a mesh's target
+    /// ([`lod::Level::stalled`]).
+    pub lod_stalled: bool,
     /// All triangles drawn.
     pub triangles: u64,
 }
 
 impl Level {
-    /// `uv 16x32`.
+    /// `uv 16x32`, `meshes 25% (918 triangles)`, or both.
     pub fn label(&self) -> String {
-        format!("uv {}x{}", self.stacks, 2 * self.stacks)
+        let uv = format!("uv {}x{}", self.stacks, 2 * self.stacks);
+        match self.lod_ratio {
+            None => uv,
+            Some(r) => {
+                let stalled = if self.lod_stalled { ", stalled" } else { "" };
+                let meshes = format!(
+                    "meshes {}% ({} triangles{stalled})",
+                    fmt_percent(r),
+                    self.mesh_triangles
+                );
+                if self.triangles > self.mesh_triangles {
+                    format!("{uv}; {meshes}")
+                } else {
+                    meshes
+                }
+            }
+        }
     }
+}
+
+/// A percentage with as many digits as it needs (`50`, `12.5`, `0.78`).
+fn fmt_percent(r: f64) -> String {
+    let p = 100.0 * r;
+    if (p - p.round()).abs() < 1e-9 {
+        format!("{}", p.round())
+    } else {
+        format!("{:.3}", p).trim_end_matches('0').to_string()
+    }
+}
+
+/// How the mesh levels were made, for the report's record.
+#[derive(Clone, Debug, Serialize)]
+pub struct LodInfo {
+    /// The simplifier and its settings.
+    pub simplifier: String,
+    /// The fractions of each mesh's triangles, coarsest first.
+    pub ratios: Vec<f64>,
+    /// The fewest triangles a level keeps.
+    pub floor: usize,
+    /// Per mesh object: its index in the scene and its real triangle count
+    /// per ratio.
+    pub meshes: Vec<(usize, Vec<usize>)>,
+    /// Wall time of all simplifications, seconds.
+    pub simplify_s: f64,
 }
 
 /// One renderer at one tessellation level.
@@ -204,6 +277,8 @@ pub struct ModeRow {
     pub level: usize,
     /// uv stacks of the level.
     pub stacks: u32,
+    /// Fraction of each OBJ mesh's triangles at the level (`None`: no mesh).
+    pub lod_ratio: Option<f64>,
     /// Triangles of the spheres.
     pub sphere_triangles: u64,
     /// All triangles.
@@ -312,11 +387,16 @@ pub struct Report {
     pub config: Config,
     /// How times are taken, in words.
     pub timing: String,
-    /// The tessellation levels.
+    /// The levels (tessellation, and mesh levels of detail).
     pub levels: Vec<Level>,
-    /// Each renderer at each level: flat, gouraud, phong, then the mesh ray
+    /// How the mesh levels were made (`None`: the scene has no OBJ mesh).
+    pub lod: Option<LodInfo>,
+    /// Each renderer at each level: flat, gouraud, phong, then wgpu_flat,
+    /// wgpu_gouraud, wgpu_phong when there is a GPU, then the mesh ray
     /// cast, level by level.
     pub modes: Vec<ModeRow>,
+    /// The GPU of the wgpu rows, or why there are none.
+    pub gpu: GpuNote,
     /// The reference's rows.
     pub reference: ReferenceRows,
     /// Samples-per-pixel series.
@@ -358,20 +438,28 @@ struct Files {
     dir: PathBuf,
     written: Vec<String>,
     scene: Scene,
+    /// The report's token: no file is written once it is set.
+    cancel: Cancel,
 }
 
 impl Files {
-    fn path(&mut self, rel: &str) -> PathBuf {
+    /// The path of `rel` in the folder, remembered; refused if it is one
+    /// of the scene's inputs (the scene file or a mesh), or if the report
+    /// was cancelled.
+    fn path(&mut self, rel: &str) -> Result<PathBuf> {
+        self.cancel.check()?;
+        let path = self.dir.join(rel);
+        crate::film::not_an_input(&path, self.scene.input_files())?;
         self.written.push(rel.to_string());
-        self.dir.join(rel)
+        Ok(path)
     }
     fn png(&mut self, rel: &str, film: &Film) -> Result<String> {
-        film.write_png(&self.path(rel), false)?;
+        film.write_png(&self.path(rel)?, false)?;
         Ok(rel.to_string())
     }
     fn exr(&mut self, rel: &str, film: &Film, options: &str) -> Result<String> {
         let attributes = exr_attributes(&self.scene, options);
-        film.write_exr(&self.path(rel), &attributes)?;
+        film.write_exr(&self.path(rel)?, &attributes)?;
         Ok(rel.to_string())
     }
     fn heatmap(
@@ -381,11 +469,11 @@ impl Files {
         image: &Film,
         max: Option<f64>,
     ) -> Result<String> {
-        oracle::write_heatmap(&self.path(rel), reference, image, &Mask::All, max)?;
+        oracle::write_heatmap(&self.path(rel)?, reference, image, &Mask::All, max)?;
         Ok(rel.to_string())
     }
     fn text(&mut self, rel: &str, text: &str) -> Result<()> {
-        let path = self.path(rel);
+        let path = self.path(rel)?;
         crate::film::write_atomic(&path, |f| {
             use std::io::Write;
             f.write_all(text.as_bytes())
@@ -403,10 +491,12 @@ pub fn planned_work(scene: &Scene, config: &Config) -> u64 {
     let mut total = 0;
     // The analytic references: no shadows, shadows, f32.
     total += 3 * meter.planned(sweep::raycast_cost(scene, 1, area));
-    for &stacks in &config.levels {
+    for planned in sweep::level_plan(scene, config) {
+        let stacks = planned.stacks;
         let level = sweep::tessellated(scene, stacks, config.plane_grid(stacks));
         total += meter.planned(sweep::raycast_cost(&level, 1, area));
-        total += 3 * meter.planned(sweep::raster_cost(&level));
+        // The CPU modes, then the GPU's (counted done with or without one).
+        total += 6 * meter.planned(sweep::raster_cost(&level));
     }
     let small = sweep::resized(scene, config.convergence_pixels);
     total += sweep::raycast_cost(&small, config.spp_reference, area);
@@ -437,19 +527,23 @@ fn raycast(
     prepared: &Prepared,
     options: &RenderOptions,
     progress: &(dyn Fn(u64) + Sync),
+    cancel: &Cancel,
 ) -> (Film, Repairs) {
     let spp = options
         .samples_per_pixel
         .unwrap_or(prepared.scene.render.samples_per_pixel);
     let per_pixel =
         u64::from(spp) * (1 + sweep::light_work(&prepared.scene, options.light_samples));
-    let (film, stats) = prepared.render(options, &|n| progress(n * per_pixel));
+    // Unfinished when cancelled: the next file written refuses then.
+    let (film, stats) = prepared.render_until(options, &|n| progress(n * per_pixel), cancel);
     (film, stats.repairs)
 }
 
 /// Runs the report on `scene` (named `name`) and writes it into `dir`.
 /// Renders run on the current rayon pool; `progress` gets work units, in
-/// all [`planned_work`].
+/// all [`planned_work`]. Refused with [`Error::Memory`] before anything is
+/// built if its estimated peak memory ([`crate::budget::Estimate::report`])
+/// exceeds what the process may have.
 pub fn run(
     scene: &Scene,
     name: &str,
@@ -463,6 +557,14 @@ pub fn run(
             "tessellation levels need at least 2 stacks".into(),
         ));
     }
+    if let Some(r) = &config.lod_ratios {
+        if r.is_empty() || r.iter().any(|&x| !(x > 0.0 && x <= 1.0)) {
+            return Err(Error::Usage(
+                "mesh level ratios must be fractions in (0, 1]".into(),
+            ));
+        }
+    }
+    crate::budget::Estimate::report(scene, config).check()?;
     let mut stage = Stages {
         scene,
         config,
@@ -475,12 +577,14 @@ pub fn run(
             dir: dir.to_path_buf(),
             written: Vec::new(),
             scene: scene.clone(),
+            cancel: config.cancel.clone(),
         },
         repairs: Repairs::default(),
+        gpu: gpu::GpuRows::open(config.gpu),
     };
     let scene_copy = stage.copy_scene(name)?;
     let (reference, reference_rows) = stage.references()?;
-    let (levels, modes) = stage.levels(&reference)?;
+    let (levels, modes, lod) = stage.levels(&reference)?;
     drop(reference);
     let (spp, light_samples) = stage.convergence()?;
     let mut report = Report {
@@ -496,7 +600,9 @@ pub fn run(
         config: config.clone(),
         timing: timing_text(config),
         levels,
+        lod,
         modes,
+        gpu: stage.gpu.note.clone(),
         reference: reference_rows,
         spp,
         light_samples,

@@ -4,10 +4,11 @@
 //! measures, writes its images, and tallies what the images' values
 //! needed ([`Repairs`]).
 
+use super::gpu::GpuRows;
 use super::sweep::{self, Meter};
 use super::{
-    errors, raycast, Config, Files, Level, ModeRow, ReferenceRows, Series, SeriesPoint,
-    DEFAULT_NAME, DEFAULT_SCENE, MODE_HEATMAP_MAX,
+    errors, lod, raycast, Config, Files, Level, LodInfo, ModeRow, ReferenceRows, Series,
+    SeriesPoint, DEFAULT_NAME, DEFAULT_SCENE, MODE_HEATMAP_MAX,
 };
 use crate::error::Result;
 use crate::film::{Film, Repairs};
@@ -27,6 +28,8 @@ pub(super) struct Stages<'a> {
     pub files: Files,
     /// What every image's values needed, summed.
     pub repairs: Repairs,
+    /// The GPU of the wgpu rows, if any.
+    pub gpu: GpuRows,
 }
 
 impl Stages<'_> {
@@ -74,15 +77,17 @@ impl Stages<'_> {
             ..base.clone()
         };
         let cost = sweep::raycast_cost(scene, 1, self.area);
-        let (reference, t_ref) = self
-            .meter
-            .time(cost, |p| raycast(&analytic, &no_shadows, p));
+        let (reference, t_ref) = self.meter.time(cost, |p| {
+            raycast(&analytic, &no_shadows, p, &self.config.cancel)
+        });
         let reference = self.keep(reference);
-        let (shadowed, t_shadowed) = self.meter.time(cost, |p| raycast(&analytic, &base, p));
-        let shadowed = self.keep(shadowed);
-        let (single, t_single) = self
+        let (shadowed, t_shadowed) = self
             .meter
-            .time(cost, |p| raycast(&analytic, &f32_options, p));
+            .time(cost, |p| raycast(&analytic, &base, p, &self.config.cancel));
+        let shadowed = self.keep(shadowed);
+        let (single, t_single) = self.meter.time(cost, |p| {
+            raycast(&analytic, &f32_options, p, &self.config.cancel)
+        });
         let single = self.keep(single);
         let files = &mut self.files;
         files.png("images/analytic.png", &reference)?;
@@ -111,25 +116,59 @@ impl Stages<'_> {
         Ok((reference, rows))
     }
 
-    /// Every tessellation level: the levels, and per level a row for each
-    /// mode and for the ray cast of the level's mesh.
-    pub fn levels(&mut self, reference: &Film) -> Result<(Vec<Level>, Vec<ModeRow>)> {
+    /// Every level of [`sweep::level_plan`]: the levels, per level a row
+    /// for each mode and for the ray cast of the level's mesh, and how the
+    /// mesh levels were made when the scene has OBJ meshes.
+    pub fn levels(
+        &mut self,
+        reference: &Film,
+    ) -> Result<(Vec<Level>, Vec<ModeRow>, Option<LodInfo>)> {
+        let ratios = sweep::mesh_ratios(self.scene, self.config);
+        let meshes = (!ratios.is_empty())
+            .then(|| {
+                let (floor, cancel) = (self.config.lod_floor, &self.config.cancel);
+                sweep::MeshLevels::build(self.scene, &ratios, floor, cancel)
+            })
+            .transpose()?;
         let mut levels = Vec::new();
         let mut modes = Vec::new();
-        for (li, &stacks) in self.config.levels.iter().enumerate() {
-            let (level, rows) = self.level(li, stacks, reference)?;
+        for (li, planned) in sweep::level_plan(self.scene, self.config)
+            .into_iter()
+            .enumerate()
+        {
+            let (level, rows) = self.level(li, planned, meshes.as_ref(), reference)?;
             levels.push(level);
             modes.extend(rows);
         }
-        Ok((levels, modes))
+        let lod = meshes.map(|m| LodInfo {
+            simplifier: lod::SIMPLIFIER.to_string(),
+            ratios: m.ratios.clone(),
+            floor: self.config.lod_floor,
+            meshes: m.triangle_counts(),
+            simplify_s: m.seconds,
+        });
+        Ok((levels, modes, lod))
     }
 
-    /// One level: the scene tessellated, its mesh ray cast (reference b),
-    /// and each mode drawn and measured against both references.
-    fn level(&mut self, li: usize, stacks: u32, reference: &Film) -> Result<(Level, Vec<ModeRow>)> {
+    /// One level: the scene tessellated (and its meshes at their level of
+    /// detail), its mesh ray cast (reference b), and each mode drawn and
+    /// measured against both references.
+    fn level(
+        &mut self,
+        li: usize,
+        planned: sweep::PlannedLevel,
+        meshes: Option<&sweep::MeshLevels>,
+        reference: &Film,
+    ) -> Result<(Level, Vec<ModeRow>)> {
+        self.config.cancel.check()?;
         let scene = self.scene;
+        let stacks = planned.stacks;
         let grid = self.config.plane_grid(stacks);
-        let level_scene = sweep::tessellated(scene, stacks, grid);
+        let mut level_scene = sweep::tessellated(scene, stacks, grid);
+        let (mesh_triangles, lod_stalled) = match (meshes, planned.lod) {
+            (Some(m), Some(k)) => m.apply(&mut level_scene, k),
+            _ => (0, false),
+        };
         let geometry = Geometry::build(&level_scene, true);
         let spheres = scene
             .objects
@@ -140,6 +179,9 @@ impl Stages<'_> {
             stacks,
             plane_grid: grid,
             sphere_triangles: spheres * sweep::uv_triangles(stacks),
+            lod_ratio: meshes.zip(planned.lod).map(|(m, k)| m.ratios[k]),
+            mesh_triangles,
+            lod_stalled,
             triangles: geometry.triangles.len() as u64,
         };
         let mesh = Prepared::from_scene(level_scene.clone(), true, 0.0);
@@ -150,7 +192,9 @@ impl Stages<'_> {
             ..RenderOptions::default()
         };
         let cost = sweep::raycast_cost(&level_scene, 1, self.area);
-        let (mesh_film, t_mesh) = self.meter.time(cost, |p| raycast(&mesh, &no_shadows, p));
+        let (mesh_film, t_mesh) = self.meter.time(cost, |p| {
+            raycast(&mesh, &no_shadows, p, &self.config.cancel)
+        });
         let mesh_film = self.keep(mesh_film);
         drop(mesh);
         let rasterizer = Rasterizer::new(&level_scene, &geometry);
@@ -170,6 +214,24 @@ impl Stages<'_> {
             };
             rows.push(self.row(mode.name(), li, &level, time, images)?);
         }
+        let cost = sweep::raster_cost(&level_scene);
+        let meter = &self.meter;
+        let gpu_rows = self.gpu.draw(
+            &level_scene,
+            &geometry,
+            |warm| meter.runs(warm),
+            &self.config.cancel,
+        )?;
+        (self.meter.progress)(3 * self.meter.planned(cost));
+        for (renderer, film, repairs, time) in gpu_rows {
+            let film = self.keep((film, repairs));
+            let images = Images {
+                film: &film,
+                reference,
+                mesh: Some(&mesh_film),
+            };
+            rows.push(self.row(&renderer, li, &level, time, images)?);
+        }
         let images = Images {
             film: &mesh_film,
             reference,
@@ -188,7 +250,10 @@ impl Stages<'_> {
         time: sweep::Timing,
         images: Images,
     ) -> Result<ModeRow> {
-        let tag = format!("uv{:03}_{renderer}", level.stacks);
+        let tag = match level.lod_ratio {
+            None => format!("uv{:03}_{renderer}", level.stacks),
+            Some(r) => format!("uv{:03}_lod{:06.0}_{renderer}", level.stacks, r * 1e5),
+        };
         let vs_mesh = match images.mesh {
             Some(mesh) => Some(errors(mesh, images.film)?),
             None => None,
@@ -214,6 +279,7 @@ impl Stages<'_> {
             renderer: renderer.to_string(),
             level: li,
             stacks: level.stacks,
+            lod_ratio: level.lod_ratio,
             sphere_triangles: level.sphere_triangles,
             triangles: level.triangles,
             time,
@@ -262,6 +328,7 @@ impl Stages<'_> {
     /// One series: its reference, then each sample count, timed and
     /// measured against it, with the fitted slope.
     fn series(&mut self, spec: SeriesSpec) -> Result<Series> {
+        self.config.cancel.check()?;
         let prepared = Prepared::from_scene(spec.scene.clone(), false, 0.0);
         let light_samples = |o: &RenderOptions| o.light_samples;
         let cost = |n: u32| {
@@ -273,7 +340,9 @@ impl Stages<'_> {
             )
         };
         let ref_options = (spec.options)(spec.reference);
-        let (reference, reference_time) = self.meter.once(|p| raycast(&prepared, &ref_options, p));
+        let (reference, reference_time) = self
+            .meter
+            .once(|p| raycast(&prepared, &ref_options, p, &self.config.cancel));
         let reference = self.keep(reference);
         let name = spec.name;
         self.files
@@ -281,9 +350,9 @@ impl Stages<'_> {
         let mut points = Vec::new();
         for &n in spec.samples {
             let options = (spec.options)(n);
-            let (film, time) = self
-                .meter
-                .time(cost(n), |p| raycast(&prepared, &options, p));
+            let (film, time) = self.meter.time(cost(n), |p| {
+                raycast(&prepared, &options, p, &self.config.cancel)
+            });
             let film = self.keep(film);
             points.push(SeriesPoint {
                 samples: n,
