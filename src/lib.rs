@@ -26,7 +26,8 @@
 
 #![warn(missing_docs)]
 // Unsafe by exception: only the SIMD kernels (`accel::wide::simd`), the
-// Embree binding (`bvhbench::embree`) and the OS calls (`os`) allow it.
+// rasterizer's AVX2 dispatch (`raster::avx2`), the Embree binding
+// (`bvhbench::embree`) and the OS calls (`os`) allow it.
 #![deny(unsafe_code)]
 #![deny(unsafe_op_in_unsafe_fn)]
 

@@ -264,6 +264,7 @@ impl Coverage<'_> {
     /// Rasterizes band `b`'s triangles (binned in `bins`) into `slots`, the
     /// band's slots; marks `facing` as [`Coverage::run`] says. The counts
     /// have this band's fragments.
+    #[inline(always)]
     pub fn band<S: Sink>(
         &self,
         bins: &Bins,
@@ -376,6 +377,7 @@ impl Coverage<'_> {
 
     /// Triangle `t`'s pixels in `band`: clipping if it crosses the near or
     /// far plane, then its pixels. Returns whether it is front-facing.
+    #[inline(always)]
     fn triangle<S: Sink>(&self, t: usize, band: &Band, out: &mut BandOut<S>) -> bool {
         let idx = self.mesh.tris[t];
         let v = idx.map(|i| &self.verts[i as usize]);
@@ -430,6 +432,7 @@ impl Coverage<'_> {
     /// whether it is front-facing (counter-clockwise in NDC), `None` if
     /// degenerate, off screen, or (for a piece of a clipped triangle) not
     /// of the winding `want` its triangle has.
+    #[inline(always)]
     fn raster<S: Sink>(
         &self,
         mut s: [[f64; 2]; 3],

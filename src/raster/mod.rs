@@ -24,6 +24,9 @@
 //! pure function of the scene, so the image has the same bits on any
 //! number of threads.
 
+// Unsafe by exception: the AVX2 dispatch of the band tasks.
+#[cfg_attr(target_arch = "x86_64", allow(unsafe_code))]
+mod avx2;
 mod clipping;
 mod coverage;
 mod mesh;
@@ -46,7 +49,8 @@ use crate::real::V3;
 use crate::sampling::{hash4, stratified, unit2};
 use crate::scene::Scene;
 
-use coverage::{Coverage, Viewport, EMPTY};
+use coverage::{Coverage, CoverageStats, Viewport, EMPTY};
+use resolve::Shaded;
 // Their sizes are memory costs (`crate::budget`).
 pub(crate) use coverage::ClipVertex;
 pub(crate) use coverage::BAND;
@@ -376,8 +380,18 @@ impl<'a> Rasterizer<'a> {
                 with_band_keys(alpha.len(), |keys| {
                     // The band's keys stay in this core's cache from the
                     // coverage to the shading, which leaves them EMPTY.
-                    let c = cov.band(&bins, b, keys, &scratch.facing);
-                    (c, frame.shade_band(mode, b * BAND, keys, rgb, alpha))
+                    let band = Band {
+                        cov: &cov,
+                        bins: &bins,
+                        b,
+                        facing: &scratch.facing,
+                        frame: &frame,
+                        mode,
+                        keys,
+                        rgb,
+                        alpha,
+                    };
+                    avx2::run(band)
                 })
             })
             .reduce(Default::default, |(c, s), (d, t)| (c + d, s + t));
@@ -453,6 +467,33 @@ fn with_band_keys<T>(n: usize, f: impl FnOnce(&mut [u64]) -> T) -> T {
         *clean = true;
         out
     })
+}
+
+/// One band's task: its coverage, then its shading ([`avx2::run`]).
+struct Band<'a, 'c, 'f> {
+    keys: &'a mut [u64],
+    rgb: &'a mut [f32],
+    alpha: &'a mut [f32],
+    cov: &'a Coverage<'c>,
+    bins: &'a coverage::Bins,
+    b: usize,
+    facing: &'a [AtomicU8],
+    frame: &'a resolve::Frame<'f>,
+    mode: Mode,
+}
+
+impl avx2::Task for Band<'_, '_, '_> {
+    type Out = (CoverageStats, Shaded);
+    /// Rasterizes and shades the band into its keys (left EMPTY) and its
+    /// film rows.
+    #[inline(always)]
+    fn run(self) -> Self::Out {
+        let c = self.cov.band(self.bins, self.b, self.keys, self.facing);
+        let s = self
+            .frame
+            .shade_band(self.mode, self.b * BAND, self.keys, self.rgb, self.alpha);
+        (c, s)
+    }
 }
 
 /// Makes `v` hold `n` values: reset in place with `clear` when it already

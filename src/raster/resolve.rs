@@ -68,6 +68,7 @@ impl Frame<'_> {
     /// triangle it shows or [`EMPTY`]; all [`EMPTY`] afterwards, for the
     /// next band), into its film rows `rgb` and `alpha`, whose first row is
     /// image row `first_row`. Uncovered pixels get the background.
+    #[inline(always)]
     pub fn shade_band(
         &self,
         mode: Mode,
@@ -350,6 +351,7 @@ impl Lit {
 /// than deciding pixel by pixel): the first row pixel by pixel, the others
 /// copied from it (memcpy's wide stores, where a loop storing three floats
 /// a pixel would not be vectorised).
+#[inline(always)]
 fn fill_background(rgb: &mut [f32], alpha: &mut [f32], bg: &[f32; 3], width: usize) {
     let row = (3 * width).max(3);
     let (first, rest) = rgb.split_at_mut(row.min(rgb.len()));

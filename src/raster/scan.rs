@@ -41,6 +41,7 @@ impl ScreenTriangle {
 
     /// Every covered centre of the box, each tested exactly; the depth is
     /// the barycentric blend of the vertices' 1/w.
+    #[inline(always)]
     pub fn each_pixel(&self, xs: [u32; 2], ys: [u32; 2], out: &mut impl Fragments) {
         let iw = self.iw;
         for y in ys[0]..ys[1] + 1 {
@@ -60,6 +61,7 @@ impl ScreenTriangle {
     /// per-pixel test, so the result is the same as [`Self::each_pixel`]'s.
     /// The depth is the plane of 1/w over the screen, clamped to the
     /// vertices' range.
+    #[inline(always)]
     pub fn each_span(&self, xs: [u32; 2], ys: [u32; 2], out: &mut impl Fragments) {
         let s = self.s;
         let scale = s.iter().flatten().fold(1.0f64, |m, c| m.max(c.abs()));
@@ -117,7 +119,7 @@ impl ScreenTriangle {
     /// The interval of x on row `py` inside all edges, widened (`maybe`) and
     /// narrowed (`sure`) by `margin`; `None` if a horizontal edge excludes
     /// the whole row.
-    #[inline]
+    #[inline(always)]
     fn row_span(&self, py: f64, margin: f64) -> Option<RowSpan> {
         let mut span = RowSpan {
             sure: [f64::NEG_INFINITY, f64::INFINITY],

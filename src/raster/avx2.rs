@@ -1,0 +1,32 @@
+//! The band tasks compiled for AVX2 where the CPU has it: their loops,
+//! always inlined, inline into [`on_avx2`] and run on four f64 lanes
+//! instead of baseline x86-64's two. The same bits either way: the same
+//! operations, and Rust fuses no multiply and add it is not told to
+//! (only AVX2 is enabled, not FMA).
+
+/// Work to run on the widest lanes there are.
+pub(super) trait Task {
+    /// Its answer.
+    type Out;
+    /// Runs it; implementations are `#[inline(always)]`, so that what they
+    /// call inlines into the caller compiled for AVX2.
+    fn run(self) -> Self::Out;
+}
+
+/// Runs `task`, compiled for AVX2 if this CPU has it (std caches the
+/// answer).
+#[inline]
+pub(super) fn run<T: Task>(task: T) -> T::Out {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: this CPU has AVX2.
+        return unsafe { on_avx2(task) };
+    }
+    task.run()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn on_avx2<T: Task>(task: T) -> T::Out {
+    task.run()
+}
