@@ -408,31 +408,33 @@ impl Estimate {
 
     /// A rasterizer frame of `scene`: world triangles (spheres
     /// tessellated), the indexed mesh and its vertex map, the per-frame
-    /// buffers (transformed vertices, depth keys, the sorted visible
-    /// pixels and their colours), the area-light samples, the film and its
-    /// writing.
+    /// buffers (transformed vertices, the triangles binned by bands of
+    /// rows, each thread's depth keys of one band), the area-light
+    /// samples, the film and its writing.
     pub fn raster(scene: &Scene) -> Estimate {
         let mut e = Estimate::new("raster");
         let (tris, _) = e.geometry(scene, true);
         let corners = e.indexed_mesh(scene, tris);
         // A frame, once the mesh is built: the transformed vertices (and
-        // Gouraud's vertex colours, two sides, with their flags), the
-        // depth keys, then per covered pixel (every pixel, at worst) its
-        // entry (gathered in per-block parts, concatenated, radix-sorted
-        // through a buffer: two of them at a time), the start of its
-        // triangle's run (one per pixel at worst) and its colour.
+        // Gouraud's vertex colours, two sides, with their flags), each
+        // triangle's entry in the bin of a band of rows (one band at
+        // least), and per thread the depth keys of one band, which it
+        // rasterizes and shades in place: nothing per pixel of the image
+        // but the film.
         let clip = size_of::<crate::raster::ClipVertex>() + size_of::<[f64; 3]>();
         let colours = 2 * size_of::<[f32; 3]>() + 2;
         let pixels = Estimate::pixels(scene);
-        let depth = size_of::<u64>() as u64;
-        let visible = 2 * size_of::<u64>() as u64 + size_of::<[f32; 3]>() as u64;
-        let frame =
-            times(corners, clip + colours).saturating_add(pixels.saturating_mul(depth + visible));
+        let threads = rayon::current_num_threads() as u64;
+        let band = (crate::raster::BAND as u64).saturating_mul(u64::from(scene.camera.width));
+        let keys = times(threads.saturating_mul(band), size_of::<u64>());
+        let frame = times(corners, clip + colours)
+            .saturating_add(times(tris, size_of::<u32>()))
+            .saturating_add(keys);
         e.passing(
             format!(
-                "a frame: {corners} vertices x {} B, {pixels} pixels x {} B",
+                "a frame: {corners} vertices x {} B, {tris} triangles x 4 B, \
+                 {threads} x {band} depth keys x 8 B",
                 clip + colours,
-                depth + visible
             ),
             frame,
         );
@@ -671,7 +673,7 @@ mod tests {
         let raster = per_pixel(Estimate::raster(&film));
         assert!((render - 32.0).abs() < 0.1, "{render}");
         assert!((aovs - 96.0).abs() < 0.1, "{aovs}");
-        assert!((raster - 52.0).abs() < 0.1, "{raster}");
+        assert!((raster - 32.0).abs() < 0.1, "{raster}");
     }
 
     /// The GPU figures of docs/rendering.md, "Memory".

@@ -1,4 +1,5 @@
-//! Shading the pixels the coverage pass kept, by mode.
+//! Shading the pixels the coverage pass kept, by mode, a band of rows at a
+//! time while its depth keys are still in cache.
 //!
 //! Attributes are interpolated with the perspective-correct barycentrics of
 //! the pixel centre's ray on the triangle's plane, computed from the clip
@@ -6,20 +7,21 @@
 //! caster's hit has, whether or not the triangle was clipped. Lighting is
 //! evaluated only where a pixel needs it: per visible triangle (`flat`), per
 //! vertex of a visible triangle and side (`gouraud`), or per pixel
-//! (`phong`).
+//! (`phong`). The first pixel that needs a triangle's or a vertex's colour
+//! in a frame computes it ([`Lit`]); pixels are shaded in image order, each
+//! band writing its own rows of the film.
 
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU32, AtomicU8, Ordering};
 
 use glam::DVec3;
-use rayon::prelude::*;
 
-use super::coverage::{Viewport, EMPTY};
+use super::coverage::{Viewport, EMPTY, FRONT};
 use super::{Mode, Rasterizer};
-use crate::film::{Film, Repairs};
+use crate::film::Repairs;
 use crate::lighting::ShadingPoint;
 use crate::real::V3;
 
-/// One frame after the coverage pass.
+/// One frame's shading.
 pub(crate) struct Frame<'a> {
     /// The prepared scene.
     pub r: &'a Rasterizer<'a>,
@@ -27,165 +29,109 @@ pub(crate) struct Frame<'a> {
     pub view: &'a Viewport,
     /// Clip-space x, y, w of the vertices.
     pub clip: &'a [[f64; 3]],
-    /// Per pixel, the depth-buffer key, or [`EMPTY`]; all [`EMPTY`] after
-    /// [`Frame::shade`].
-    pub keys: &'a [AtomicU64],
-    /// Per triangle, 1 if front-facing.
-    pub facing: &'a [u8],
+    /// Per triangle, its `coverage::FRONT` and `DREW` bits.
+    pub facing: &'a [AtomicU8],
     /// Mask of a key's triangle bits.
     pub id_mask: u64,
+    /// The background as stored.
+    pub bg: [f32; 3],
+    /// `flat`: per triangle; `gouraud`: per vertex and side (`2 v + side`).
+    pub lit: &'a Lit,
+    /// This frame's tag in `lit`.
+    pub epoch: u32,
 }
 
-/// Triangle runs per parallel work item in the shading pass.
-const RUNS_PER_TASK: usize = 512;
-
-/// The covered pixels as `triangle << 32 | pixel`, sorted by triangle (then
-/// pixel), and where each triangle's run starts (with the end appended).
-/// Shading in this order walks the mesh almost sequentially instead of
-/// jumping through it pixel by pixel.
-struct Visible {
-    entries: Vec<u64>,
-    runs: Vec<usize>,
+/// What shading one band counted.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Shaded {
+    /// Covered pixels.
+    pub pixels: u64,
+    /// Evaluations of the lighting equation this band was the first to
+    /// need.
+    pub evaluations: u64,
+    /// What the stored values needed.
+    pub repairs: Repairs,
 }
 
-impl Visible {
-    fn triangle(&self, i: usize) -> usize {
-        (self.entries[i] >> 32) as usize
-    }
-    fn pixel(&self, i: usize) -> usize {
-        (self.entries[i] & 0xffff_ffff) as usize
+impl std::ops::Add for Shaded {
+    type Output = Shaded;
+    fn add(mut self, o: Shaded) -> Shaded {
+        self.pixels += o.pixels;
+        self.evaluations += o.evaluations;
+        self.repairs.merge(&o.repairs);
+        self
     }
 }
 
 impl Frame<'_> {
-    /// Writes the image into `film`; returns the number of covered pixels,
-    /// of evaluations, and what the stored values needed.
-    pub fn shade(&self, mode: Mode, film: &mut Film) -> (u64, u64, Repairs) {
-        let (vis, mut repairs) = self.visible(film);
-        let (colors, evals) = match mode {
-            Mode::Flat => self.flat(&vis),
-            Mode::Gouraud => self.gouraud(&vis, &mut repairs),
-            Mode::Phong => {
-                let c = self.per_run(&vis, |t, px| self.phong(px, t));
-                let n = c.len() as u64;
-                (c, n)
-            }
-        };
-        self.film(&vis, &colors, film, &mut repairs);
-        (vis.entries.len() as u64, evals, repairs)
-    }
-
-    /// The covered pixels, grouped by triangle. On the way, the film gets
-    /// the background and the coverage, and the depth buffer is left empty
-    /// for the next frame: one pass over the image instead of three. The
-    /// repairs are the background's, once per uncovered pixel.
-    fn visible(&self, film: &mut Film) -> (Visible, Repairs) {
-        let (w, h) = (self.view.width, self.view.height);
-        if (film.width, film.height) != (w, h) {
-            *film = Film::new(w, h);
-        }
-        let w = w as usize;
-        let rows = 16 * w.max(1);
-        let mut bg_repairs = Repairs::default();
-        let background = self.r.scene.render.background.to_f64();
-        let bg = bg_repairs.store_rgb(background, (0, 0));
-        let parts: Vec<Vec<u64>> = self
-            .keys
-            .par_chunks(rows)
-            .zip(film.rgb.par_chunks_mut(3 * rows))
-            .zip(film.alpha.par_chunks_mut(rows))
-            .enumerate()
-            .map(|(block, ((keys, rgb), alpha))| {
-                let first = block * rows;
-                let mut out = Vec::new();
-                for (i, k) in keys.iter().enumerate() {
-                    let key = k.load(Ordering::Relaxed);
-                    if key == EMPTY {
-                        rgb[3 * i..3 * i + 3].copy_from_slice(&bg);
-                        alpha[i] = 0.0;
-                    } else {
-                        k.store(EMPTY, Ordering::Relaxed);
-                        out.push(((key & self.id_mask) << 32) | (first + i) as u64);
-                        alpha[i] = 1.0;
-                    }
-                }
-                out
-            })
-            .collect();
-        let mut entries = parts.concat();
-        radix_sort_high(&mut entries, 64 - self.id_mask.leading_zeros());
-        let mut runs: Vec<usize> = (0..entries.len())
-            .filter(|&i| i == 0 || entries[i] >> 32 != entries[i - 1] >> 32)
-            .collect();
-        runs.push(entries.len());
-        let uncovered = film.alpha.len() as u64 - entries.len() as u64;
-        let repairs = Repairs {
-            saturated_values: bg_repairs.saturated_values * uncovered,
-            ..Repairs::default()
-        };
-        (Visible { entries, runs }, repairs)
-    }
-
-    /// `color(triangle, pixel)` for every visible entry, in order, a group
-    /// of triangle runs per work item.
-    fn per_run(
+    /// Shades one band: `keys` (its depth keys, per pixel the key of the
+    /// triangle it shows or [`EMPTY`]; all [`EMPTY`] afterwards, for the
+    /// next band), into its film rows `rgb` and `alpha`, whose first row is
+    /// image row `first_row`. Uncovered pixels get the background.
+    #[inline(always)]
+    pub fn shade_band(
         &self,
-        vis: &Visible,
-        color: impl Fn(usize, [u32; 2]) -> [f32; 3] + Sync,
-    ) -> Vec<[f32; 3]> {
+        mode: Mode,
+        first_row: usize,
+        keys: &mut [u64],
+        rgb: &mut [f32],
+        alpha: &mut [f32],
+    ) -> Shaded {
         let w = self.view.width as usize;
-        // Each group of runs writes its own slice of the output.
-        let mut out = vec![[0.0f32; 3]; vis.entries.len()];
-        let triangles = vis.runs.len() - 1;
-        let mut slices = Vec::with_capacity(triangles / RUNS_PER_TASK + 1);
-        let mut rest = out.as_mut_slice();
-        for first in (0..triangles).step_by(RUNS_PER_TASK) {
-            let (start, end) = (
-                vis.runs[first],
-                vis.runs[(first + RUNS_PER_TASK).min(triangles)],
-            );
-            let (head, tail) = rest.split_at_mut(end - start);
-            slices.push((start, head));
-            rest = tail;
-        }
-        slices.into_par_iter().for_each(|(start, dst)| {
-            let mut t = 0;
-            for (k, c) in dst.iter_mut().enumerate() {
-                let i = start + k;
-                if k == 0 || vis.entries[i] >> 32 != vis.entries[i - 1] >> 32 {
-                    t = vis.triangle(i);
-                }
-                let px = vis.pixel(i);
-                *c = color(t, [(px % w) as u32, (px / w) as u32]);
+        let mut out = Shaded::default();
+        let mut tri = TriangleCache::default();
+        // The lit colours of the last triangle: its own (flat) or its
+        // vertices' (gouraud).
+        let mut lit = (usize::MAX, [[0.0f32; 3]; 3]);
+        fill_background(rgb, alpha, &self.bg, w);
+        for_runs(keys, w, self.id_mask, |i, x, row, t, len| {
+            let y = (first_row + row) as u32;
+            let tri = tri.get(self, t);
+            if mode != Mode::Phong && lit.0 != t {
+                lit = (t, self.lit_colors(mode, tri, &mut out));
             }
+            let rgb = &mut rgb[3 * i..3 * (i + len)];
+            if mode == Mode::Flat {
+                // One colour for the run: stored once, its repairs counted
+                // for every pixel (the first NaN is the run's first pixel).
+                let mut once = Repairs::default();
+                let c = once.store_rgb(lit.1[0].map(f64::from), (x as u32, y));
+                once.nan_values *= len as u64;
+                once.saturated_values *= len as u64;
+                out.repairs.merge(&once);
+                for p in rgb.chunks_exact_mut(3) {
+                    p.copy_from_slice(&c);
+                }
+            } else if mode == Mode::Gouraud {
+                self.gouraud_run(tri, x, y, &lit.1, rgb, &mut out.repairs);
+            } else {
+                for (k, p) in rgb.chunks_exact_mut(3).enumerate() {
+                    let px = [(x + k) as u32, y];
+                    out.evaluations += 1;
+                    let c = self.phong(tri, px);
+                    p.copy_from_slice(&out.repairs.store_rgb(c.map(f64::from), (px[0], y)));
+                }
+            }
+            alpha[i..i + len].fill(1.0);
+            out.pixels += len as u64;
         });
         out
     }
 
-    /// Every visible pixel's colour into the film, through `repairs`.
-    fn film(&self, vis: &Visible, colors: &[[f32; 3]], film: &mut Film, repairs: &mut Repairs) {
-        let w = self.view.width as usize;
-        for (i, c) in colors.iter().enumerate() {
-            let px = vis.pixel(i);
-            let at = ((px % w) as u32, (px / w) as u32);
-            let c = repairs.store_rgb(c.map(f64::from), at);
-            film.rgb[3 * px..3 * px + 3].copy_from_slice(&c);
-        }
-    }
-
     /// 1 for a back face lit from behind (two-sided), else 0.
     fn side(&self, t: usize) -> usize {
-        (self.facing[t] == 0 && self.r.scene.render.two_sided) as usize
+        let front = self.facing[t].load(Ordering::Relaxed) & FRONT != 0;
+        (!front && self.r.scene.render.two_sided) as usize
     }
 
-    /// Perspective-correct barycentrics of triangle `t` at the centre of
+    /// Perspective-correct barycentrics of triangle `tri` at the centre of
     /// pixel `px`: the weights `l` with `sum l_k (x_k, y_k) = (x, y) sum l_k
     /// w_k` in clip space, i.e. the point of the triangle's plane on the
     /// pixel's ray.
-    fn barycentrics(&self, [x, y]: [u32; 2], t: usize) -> [f64; 3] {
+    fn barycentrics(&self, [x, y]: [u32; 2], tri: &Tri) -> [f64; 3] {
         let nx = 2.0 * (x as f64 + 0.5) / self.view.width as f64 - 1.0;
         let ny = 1.0 - 2.0 * (y as f64 + 0.5) / self.view.height as f64;
-        let v = self.r.mesh.tris[t].map(|i| self.clip[i as usize]);
+        let v = tri.clip;
         let a = v.map(|c| c[0] - nx * c[2]);
         let b = v.map(|c| c[1] - ny * c[2]);
         let l = [
@@ -204,99 +150,97 @@ impl Frame<'_> {
 
     /// Per-pixel lighting: interpolated position and raw normal, the normal
     /// normalised (the face normal if it vanishes, as in the ray caster).
-    fn phong(&self, px: [u32; 2], t: usize) -> [f32; 3] {
-        let lam = self.barycentrics(px, t);
-        let c = self.r.mesh.corners(t);
+    fn phong(&self, tri: &Tri, px: [u32; 2]) -> [f32; 3] {
+        let lam = self.barycentrics(px, tri);
+        let c = tri.verts.map(|i| &self.r.mesh.vertices[i as usize]);
         let p = c[0].p * lam[0] + c[1].p * lam[1] + c[2].p * lam[2];
         let ns = (c[0].n * lam[0] + c[1].n * lam[1] + c[2].n * lam[2])
             .try_normalize()
             .unwrap_or_else(|| face_normal(c.map(|v| v.p)));
-        let n = if self.side(t) == 1 { -ns } else { ns };
-        self.eval(p, n, self.r.mesh.materials[t])
+        let n = if tri.side == 1 { -ns } else { ns };
+        self.eval(p, n, self.r.mesh.materials[tri.t])
     }
 
-    /// One evaluation per visible triangle, at its centroid with its
-    /// geometric normal.
-    fn flat(&self, vis: &Visible) -> (Vec<[f32; 3]>, u64) {
-        let colors: Vec<[f32; 3]> = vis
-            .runs
-            .par_windows(2)
-            .with_min_len(RUNS_PER_TASK)
-            .map(|run| {
-                let t = vis.triangle(run[0]);
-                let c = self.r.mesh.corners(t);
-                let centroid = (c[0].p + c[1].p + c[2].p) / 3.0;
-                let ng = face_normal(c.map(|v| v.p));
-                let n = if self.side(t) == 1 { -ng } else { ng };
-                self.eval(centroid, n, self.r.mesh.materials[t])
-            })
-            .collect();
-        let mut out = Vec::with_capacity(vis.entries.len());
-        for (run, c) in vis.runs.windows(2).zip(&colors) {
-            out.extend(std::iter::repeat_n(*c, run[1] - run[0]));
+    /// The colours `flat` (the triangle's, first) or `gouraud` (its
+    /// vertices') shades `tri`'s pixels with.
+    fn lit_colors(&self, mode: Mode, tri: &Tri, out: &mut Shaded) -> [[f32; 3]; 3] {
+        if mode == Mode::Flat {
+            [self.flat(tri, out), [0.0; 3], [0.0; 3]]
+        } else {
+            tri.verts
+                .map(|v| self.vertex_color(v as usize, tri.side, out))
         }
-        (out, colors.len() as u64)
     }
 
-    /// Vertex colours (each side of a vertex evaluated once, and only if a
-    /// visible triangle shows it), interpolated perspective-correctly.
-    fn gouraud(&self, vis: &Visible, repairs: &mut Repairs) -> (Vec<[f32; 3]>, u64) {
-        let (colors, evals, saturated) = self.vertex_colors(vis);
-        repairs.saturated_values += saturated;
-        let c = self.per_run(vis, |t, px| {
-            let side = self.side(t);
-            let lam = self.barycentrics(px, t);
-            let mut c = [0.0f64; 3];
-            for (k, &v) in self.r.mesh.tris[t].iter().enumerate() {
-                let col = colors[v as usize][side];
-                for i in 0..3 {
-                    c[i] += lam[k] * col[i] as f64;
-                }
-            }
-            // Beyond f32's range this rounds to infinity, which the film
-            // store saturates and counts; NaN passes through to be counted.
-            c.map(|x| x as f32)
+    /// A flat triangle's colour, at the centroid with the geometric normal,
+    /// evaluated by the first pixel that needs it.
+    fn flat(&self, tri: &Tri, out: &mut Shaded) -> [f32; 3] {
+        let t = tri.t;
+        let (c, first) = self.lit.get(t, self.epoch, || {
+            let c = self.r.mesh.corners(t);
+            let centroid = (c[0].p + c[1].p + c[2].p) / 3.0;
+            let ng = face_normal(c.map(|v| v.p));
+            let n = if tri.side == 1 { -ng } else { ng };
+            (self.eval(centroid, n, self.r.mesh.materials[t]), ())
         });
-        (c, evals)
+        out.evaluations += first.is_some() as u64;
+        c
     }
 
-    /// Per vertex, its front and back colours where needed, the number of
-    /// evaluations, and of colour values held at `±f32::MAX`: an infinite
-    /// vertex colour is, so that a vertex of weight 0 adds 0 to a pixel,
-    /// not `0 * inf = NaN`. A NaN is left to reach the pixels, where the
-    /// film store counts it with its place.
-    fn vertex_colors(&self, vis: &Visible) -> (Vec<[[f32; 3]; 2]>, u64, u64) {
-        let mesh = &self.r.mesh;
-        let mut needed = vec![false; 2 * mesh.vertices.len()];
-        for run in vis.runs.windows(2) {
-            let t = vis.triangle(run[0]);
-            let side = self.side(t);
-            for &v in &mesh.tris[t] {
-                needed[2 * v as usize + side] = true;
+    /// Gouraud pixels: a run of pixels of `tri` (row `y`, from column `x`;
+    /// `rgb` is theirs), each `colors` (its vertex colours on its side,
+    /// [`Frame::vertex_color`]) blended with the perspective-correct
+    /// barycentrics ([`gouraud4`]), stored. Four pixels at a time in arrays
+    /// so that they vectorise, the row's terms computed once.
+    #[inline(always)]
+    fn gouraud_run(
+        &self,
+        tri: &Tri,
+        x: usize,
+        y: u32,
+        colors: &[[f32; 3]; 3],
+        rgb: &mut [f32],
+        repairs: &mut Repairs,
+    ) {
+        let (w, h) = (self.view.width as f64, self.view.height as f64);
+        let ny = 1.0 - 2.0 * (y as f64 + 0.5) / h;
+        let b = tri.clip.map(|c| c[1] - ny * c[2]);
+        let col = colors.map(|c| c.map(f64::from));
+        for (q, out) in rgb.chunks_mut(12).enumerate() {
+            let x0 = x + 4 * q;
+            // Lanes past the run compute a pixel nobody stores.
+            let nx = std::array::from_fn(|j| 2.0 * ((x0 + j) as f64 + 0.5) / w - 1.0);
+            let c = gouraud4(nx, b, &tri.clip, &col);
+            for (j, p) in out.chunks_exact_mut(3).enumerate() {
+                if c[j].iter().all(|v| v.is_finite()) {
+                    p.copy_from_slice(&c[j]);
+                } else {
+                    let at = ((x0 + j) as u32, y);
+                    p.copy_from_slice(&repairs.store_rgb(c[j].map(f64::from), at));
+                }
             }
         }
-        let saturated = AtomicU64::new(0);
-        let colors = mesh
-            .vertices
-            .par_iter()
-            .enumerate()
-            .with_min_len(1024)
-            .map(|(i, v)| {
-                let mut out = [[0.0; 3]; 2];
-                for (side, sign) in [(0, 1.0), (1, -1.0)] {
-                    if needed[2 * i + side] {
-                        out[side] = self.eval(v.p, v.n_unit * sign, v.material);
-                    }
-                }
-                for c in out.iter_mut().flatten().filter(|c| c.is_infinite()) {
-                    *c = c.clamp(-f32::MAX, f32::MAX);
-                    saturated.fetch_add(1, Ordering::Relaxed);
-                }
-                out
-            })
-            .collect();
-        let evals = needed.iter().filter(|&&x| x).count() as u64;
-        (colors, evals, saturated.into_inner())
+    }
+
+    /// The colour of vertex `v` lit on `side` (0 front, 1 back), held at
+    /// `±f32::MAX` where infinite (so that a vertex of weight 0 adds 0 to
+    /// a pixel, not `0 * inf = NaN`), each such value counted once per
+    /// frame. A NaN is left to reach the pixels, where the film store
+    /// counts it with its place.
+    #[inline]
+    fn vertex_color(&self, v: usize, side: usize, out: &mut Shaded) -> [f32; 3] {
+        let (c, first) = self.lit.get(2 * v + side, self.epoch, || {
+            let vx = &self.r.mesh.vertices[v];
+            let sign = if side == 0 { 1.0 } else { -1.0 };
+            let c = self.eval(vx.p, vx.n_unit * sign, vx.material);
+            let held = c.iter().filter(|x| x.is_infinite()).count() as u64;
+            (c.map(|x| x.clamp(-f32::MAX, f32::MAX)), held)
+        });
+        if let Some(held) = first {
+            out.evaluations += 1;
+            out.repairs.saturated_values += held;
+        }
+        c
     }
 
     /// The lighting equation in f32 at `p` with unit normal `n`, the view
@@ -319,33 +263,192 @@ impl Frame<'_> {
     }
 }
 
+/// [`Frame::barycentrics`] at four pixels of a row (NDC x `nx`, the row's
+/// `b`), lane by lane the same operations in the same order, and the blend
+/// of the vertex colours `col` with them in f64. Beyond f32's range a
+/// value rounds to infinity, which the film store saturates and counts;
+/// NaN passes through to be counted.
+#[inline(always)]
+fn gouraud4(nx: [f64; 4], b: [f64; 3], v: &[[f64; 3]; 3], col: &[[f64; 3]; 3]) -> [[f32; 3]; 4] {
+    use std::array::from_fn;
+    let a: [[f64; 4]; 3] = from_fn(|k| from_fn(|j| v[k][0] - nx[j] * v[k][2]));
+    let l: [[f64; 4]; 3] = [
+        from_fn(|j| a[1][j] * b[2] - a[2][j] * b[1]),
+        from_fn(|j| a[2][j] * b[0] - a[0][j] * b[2]),
+        from_fn(|j| a[0][j] * b[1] - a[1][j] * b[0]),
+    ];
+    let sum: [f64; 4] = from_fn(|j| l[0][j] + l[1][j] + l[2][j]);
+    let lam: [[f64; 4]; 3] = from_fn(|k| {
+        from_fn(|j| {
+            if sum[j].is_normal() {
+                l[k][j] / sum[j]
+            } else {
+                1.0 / 3.0
+            }
+        })
+    });
+    from_fn(|j| {
+        from_fn(|i| {
+            let mut c = 0.0f64;
+            for k in 0..3 {
+                c += lam[k][j] * col[k][i];
+            }
+            c as f32
+        })
+    })
+}
+
+/// Lighting computed at most once per frame per entry (a triangle, or a
+/// vertex side), by whichever pixel needs it first: entries carry the
+/// frame that computed them, so nothing is cleared between frames.
+#[derive(Default)]
+pub(crate) struct Lit {
+    tag: Vec<AtomicU32>,
+    rgb: Vec<[AtomicU32; 3]>,
+}
+
+impl Lit {
+    /// Makes room for `n` entries, none computed for any frame after 0.
+    pub fn resize(&mut self, n: usize) {
+        if self.tag.len() != n {
+            self.tag = (0..n).map(|_| AtomicU32::new(0)).collect();
+            self.rgb = (0..n).map(|_| Default::default()).collect();
+        }
+    }
+
+    /// Entry `i`'s colour in frame `epoch` (never 0), computed by `f`
+    /// (which returns it and a count that goes with it) unless some pixel
+    /// of this frame did; the count if this call is the one that counts as
+    /// its evaluation. Two threads may compute the same entry at once: `f`
+    /// is a pure function, so they store the same bits, and only one of
+    /// them wins the tag.
+    #[inline]
+    fn get<T>(
+        &self,
+        i: usize,
+        epoch: u32,
+        f: impl FnOnce() -> ([f32; 3], T),
+    ) -> ([f32; 3], Option<T>) {
+        let (tag, rgb) = (&self.tag[i], &self.rgb[i]);
+        if tag.load(Ordering::Acquire) == epoch {
+            return (
+                rgb.each_ref()
+                    .map(|c| f32::from_bits(c.load(Ordering::Relaxed))),
+                None,
+            );
+        }
+        let (c, count) = f();
+        for (slot, v) in rgb.iter().zip(c) {
+            slot.store(v.to_bits(), Ordering::Relaxed);
+        }
+        let first = tag.swap(epoch, Ordering::AcqRel) != epoch;
+        (c, first.then_some(count))
+    }
+}
+
+/// Every pixel of a block of rows `width` wide as the background,
+/// uncovered, overwritten later where a triangle covers the pixel (cheaper
+/// than deciding pixel by pixel): the first row pixel by pixel, the others
+/// copied from it (memcpy's wide stores, where a loop storing three floats
+/// a pixel would not be vectorised).
+#[inline(always)]
+fn fill_background(rgb: &mut [f32], alpha: &mut [f32], bg: &[f32; 3], width: usize) {
+    let row = (3 * width).max(3);
+    let (first, rest) = rgb.split_at_mut(row.min(rgb.len()));
+    for p in first.chunks_exact_mut(3) {
+        p.copy_from_slice(bg);
+    }
+    for r in rest.chunks_mut(row) {
+        r.copy_from_slice(&first[..r.len()]);
+    }
+    alpha.fill(0.0);
+}
+
+/// `f(i, x, row, t, len)` for every run of `len` covered pixels of a row
+/// showing the same triangle `t` (its key's bits under `id_mask`), in
+/// image order, in a block of rows of `width` (`i` the run's first pixel's
+/// index in the block, `x` its column); each depth slot is left empty for
+/// the next frame.
+#[inline(always)]
+fn for_runs(
+    keys: &mut [u64],
+    width: usize,
+    id_mask: u64,
+    mut f: impl FnMut(usize, usize, usize, usize, usize),
+) {
+    for (row, line) in keys.chunks_mut(width.max(1)).enumerate() {
+        let mut x = 0;
+        while x < line.len() {
+            if line[x] == EMPTY {
+                // Eight empty slots at a time (an AND of eight, which
+                // vectorises), then one at a time.
+                while x + 8 <= line.len()
+                    && line[x..x + 8].iter().fold(EMPTY, |a, &k| a & k) == EMPTY
+                {
+                    x += 8;
+                }
+                while x < line.len() && line[x] == EMPTY {
+                    x += 1;
+                }
+                continue;
+            }
+            // EMPTY's triangle bits are all ones, which no triangle has, so
+            // a run stops at an empty slot too.
+            let t = line[x] & id_mask;
+            let start = x;
+            while x < line.len() && line[x] & id_mask == t {
+                line[x] = EMPTY;
+                x += 1;
+            }
+            f(row * width + start, start, row, t as usize, x - start);
+        }
+    }
+}
+
+/// What shading a pixel reads of its triangle, loaded once for a run of
+/// pixels of the same triangle.
+#[derive(Clone, Copy)]
+struct Tri {
+    t: usize,
+    /// Clip-space x, y, w of its vertices.
+    clip: [[f64; 3]; 3],
+    verts: [u32; 3],
+    /// [`Frame::side`].
+    side: usize,
+}
+
+/// The last [`Tri`] loaded (`t == usize::MAX`: none yet).
+struct TriangleCache(Tri);
+
+impl Default for TriangleCache {
+    fn default() -> Self {
+        TriangleCache(Tri {
+            t: usize::MAX,
+            clip: [[0.0; 3]; 3],
+            verts: [0; 3],
+            side: 0,
+        })
+    }
+}
+
+impl TriangleCache {
+    /// Triangle `t`'s data, loaded unless it is the last one's.
+    #[inline(always)]
+    fn get(&mut self, f: &Frame, t: usize) -> &Tri {
+        if self.0.t != t {
+            let verts = f.r.mesh.tris[t];
+            self.0 = Tri {
+                t,
+                clip: verts.map(|i| f.clip[i as usize]),
+                verts,
+                side: f.side(t),
+            };
+        }
+        &self.0
+    }
+}
+
 /// The unit geometric normal of a triangle (zero if degenerate).
 pub(crate) fn face_normal(p: [DVec3; 3]) -> DVec3 {
     (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero()
-}
-
-/// Sorts by the high 32 bits (of which the low `bits` are used), stably:
-/// a least-significant-digit radix sort, 11 bits a pass.
-fn radix_sort_high(v: &mut Vec<u64>, bits: u32) {
-    const DIGIT: u32 = 11;
-    let mut tmp = vec![0u64; v.len()];
-    let mut shift = 32;
-    while shift < 32 + bits {
-        let digit = |x: u64| ((x >> shift) & ((1 << DIGIT) - 1)) as usize;
-        let mut start = vec![0usize; 1 << DIGIT];
-        for &x in v.iter() {
-            start[digit(x)] += 1;
-        }
-        let mut sum = 0;
-        for s in start.iter_mut() {
-            (*s, sum) = (sum, sum + *s);
-        }
-        for &x in v.iter() {
-            let d = digit(x);
-            tmp[start[d]] = x;
-            start[d] += 1;
-        }
-        std::mem::swap(v, &mut tmp);
-        shift += DIGIT;
-    }
 }

@@ -8,10 +8,21 @@ use super::predicates::{inside, top_left};
 /// pixel; larger triangles are walked in spans.
 pub(crate) const SMALL: u32 = 16;
 
+/// Where a walk's fragments go.
+pub(crate) trait Fragments {
+    /// The fragment at pixel (`x`, `y`) with depth `inv_w`.
+    fn put(&mut self, x: u32, y: u32, inv_w: f64);
+    /// Every pixel `x0..=x1` of row `y`, all inside the triangle, their
+    /// depths [`DepthPlane::at`] the centres: one straight loop.
+    fn put_run(&mut self, y: u32, x0: u32, x1: u32, depth: &DepthPlane);
+}
+
 /// A screen triangle whose inside is where [`orient2d`] is positive on all
 /// three edges, with 1/w at the vertices.
 pub(crate) struct ScreenTriangle {
     edges: [([f64; 2], [f64; 2]); 3],
+    /// Per edge, `dx / dy` (computed once: the same value every row).
+    slope: [f64; 3],
     iw: [f64; 3],
     s: [[f64; 2]; 3],
 }
@@ -19,19 +30,26 @@ pub(crate) struct ScreenTriangle {
 impl ScreenTriangle {
     pub fn new(s: [[f64; 2]; 3], iw: [f64; 3]) -> Self {
         let edges = [(s[1], s[2]), (s[2], s[0]), (s[0], s[1])];
-        ScreenTriangle { edges, iw, s }
+        let slope = edges.map(|(a, b)| (b[0] - a[0]) / (b[1] - a[1]));
+        ScreenTriangle {
+            edges,
+            slope,
+            iw,
+            s,
+        }
     }
 
     /// Every covered centre of the box, each tested exactly; the depth is
     /// the barycentric blend of the vertices' 1/w.
-    pub fn each_pixel(&self, xs: [u32; 2], ys: [u32; 2], put: &mut impl FnMut(u32, u32, f64)) {
+    #[inline(always)]
+    pub fn each_pixel(&self, xs: [u32; 2], ys: [u32; 2], out: &mut impl Fragments) {
         let iw = self.iw;
         for y in ys[0]..ys[1] + 1 {
             for x in xs[0]..xs[1] + 1 {
                 let p = [x as f64 + 0.5, y as f64 + 0.5];
                 if let Some(e) = inside(&self.edges, p) {
                     let inv_w = (e[0] * iw[0] + e[1] * iw[1] + e[2] * iw[2]) / (e[0] + e[1] + e[2]);
-                    put(x, y, inv_w);
+                    out.put(x, y, inv_w);
                 }
             }
         }
@@ -39,10 +57,12 @@ impl ScreenTriangle {
 
     /// Row by row: where each edge crosses the row is computed once; centres
     /// farther than a safe margin inside all edges are covered without a
-    /// test, those near a crossing get the exact per-pixel test, so the
-    /// result is the same as [`Self::each_pixel`]'s. The depth is the plane
-    /// of 1/w over the screen, clamped to the vertices' range.
-    pub fn each_span(&self, xs: [u32; 2], ys: [u32; 2], put: &mut impl FnMut(u32, u32, f64)) {
+    /// test, in one run per row, those near a crossing get the exact
+    /// per-pixel test, so the result is the same as [`Self::each_pixel`]'s.
+    /// The depth is the plane of 1/w over the screen, clamped to the
+    /// vertices' range.
+    #[inline(always)]
+    pub fn each_span(&self, xs: [u32; 2], ys: [u32; 2], out: &mut impl Fragments) {
         let s = self.s;
         let scale = s.iter().flatten().fold(1.0f64, |m, c| m.max(c.abs()));
         // Crossings are computed to a few ulps of `scale`; 1e-9 is millions
@@ -59,12 +79,39 @@ impl ScreenTriangle {
             if hi < lo as f64 {
                 continue;
             }
-            for x in lo..hi as u32 + 1 {
+            let hi = hi as u32;
+            let sure = |x: u32| {
                 let px = x as f64 + 0.5;
-                let sure = px > span.sure[0] && px < span.sure[1];
-                if sure || inside(&self.edges, [px, py]).is_some() {
-                    put(x, y, depth.at(px, py));
+                px > span.sure[0] && px < span.sure[1]
+            };
+            let mut exact = |x: u32| {
+                let px = x as f64 + 0.5;
+                if sure(x) || inside(&self.edges, [px, py]).is_some() {
+                    out.put(x, y, depth.at(px, py));
                 }
+            };
+            // The centres left of the sure part, tested; then the sure
+            // part in one run; then the rest, tested.
+            let mut x = lo;
+            while x <= hi && !sure(x) {
+                exact(x);
+                x += 1;
+            }
+            // The sure centres are an interval: its end from the crossing,
+            // then settled by the test itself.
+            let guess = fast_floor((span.sure[1] - 0.5).min(hi as f64)) + 1.0;
+            let mut end = if guess > x as f64 { guess as u32 } else { x };
+            while end > x && !sure(end - 1) {
+                end -= 1;
+            }
+            while end <= hi && sure(end) {
+                end += 1;
+            }
+            for x in end..hi + 1 {
+                exact(x);
+            }
+            if x < end {
+                out.put_run(y, x, end - 1, &depth);
             }
         }
     }
@@ -72,13 +119,13 @@ impl ScreenTriangle {
     /// The interval of x on row `py` inside all edges, widened (`maybe`) and
     /// narrowed (`sure`) by `margin`; `None` if a horizontal edge excludes
     /// the whole row.
-    #[inline]
+    #[inline(always)]
     fn row_span(&self, py: f64, margin: f64) -> Option<RowSpan> {
         let mut span = RowSpan {
             sure: [f64::NEG_INFINITY, f64::INFINITY],
             maybe: [f64::NEG_INFINITY, f64::INFINITY],
         };
-        for &(a, b) in &self.edges {
+        for (&(a, b), &slope) in self.edges.iter().zip(&self.slope) {
             let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
             if dy == 0.0 {
                 // E = dx (py - ay) on the whole row; its sign is exact.
@@ -89,7 +136,7 @@ impl ScreenTriangle {
                 continue;
             }
             // E = dx (py - ay) - dy (px - ax) is zero at px = xc.
-            let xc = a[0] + (py - a[1]) * (dx / dy);
+            let xc = a[0] + (py - a[1]) * slope;
             if dy > 0.0 {
                 span.sure[1] = span.sure[1].min(xc - margin);
                 span.maybe[1] = span.maybe[1].min(xc + margin);
@@ -109,7 +156,7 @@ struct RowSpan {
 }
 
 /// 1/w as an affine function of the image position.
-struct DepthPlane {
+pub(crate) struct DepthPlane {
     origin: [f64; 2],
     base: f64,
     grad: [f64; 2],
@@ -133,8 +180,9 @@ impl DepthPlane {
         }
     }
 
+    /// 1/w at (`px`, `py`).
     #[inline(always)]
-    fn at(&self, px: f64, py: f64) -> f64 {
+    pub(crate) fn at(&self, px: f64, py: f64) -> f64 {
         let v =
             self.base + (px - self.origin[0]) * self.grad[0] + (py - self.origin[1]) * self.grad[1];
         // A sliver's gradient is ill-conditioned; the true value is a blend.
