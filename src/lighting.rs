@@ -105,6 +105,11 @@ pub fn direct<R: Real>(
 }
 
 /// [`direct`], with the specular term left out unless `specular`.
+///
+/// Always inlined: called per pixel by the rasterizer's Phong mode, where
+/// a call costs a quarter of the frame (docs/benchmarks.md, "The
+/// restructuring of issue 14"); inlining changes no operation, so no bit.
+#[inline(always)]
 fn direct_with<R: Real>(
     m: &Material<R>,
     model: Model,
