@@ -428,25 +428,26 @@ fn a_signal_during_the_final_write_removes_the_temporary_file() {
     assert_eq!((film.width, film.height), (64, 48));
 }
 
-#[test]
-fn sigint_stops_the_rasterizer_between_frames() {
+/// A raster of 10^8 frames (`backend`: extra flags) stopped by SIGINT
+/// once its first progress line is out, within `seconds`.
+fn sigint_stops_a_raster(backend: &[&str], seconds: u64) {
     let dir = slow_scene("shadows = true", 4);
     let d = dir.path();
-    let args = [
-        "raster",
-        "s.toml",
-        "--mode",
-        "phong",
-        "--repeat",
-        "100000000",
-        "-o",
-        "o.exr",
-    ];
+    let mut args = vec!["raster", "s.toml", "--mode", "phong"];
+    args.extend_from_slice(backend);
+    args.extend(["--repeat", "100000000", "-o", "o.exr"]);
     let mut run = spawn_phongref_in(d, &args, &[]);
     run.expect_line("phongref: progress: ", 60.0);
+    let sent = std::time::Instant::now();
     run.signal("INT");
     let (status, err) = run.finish(20.0);
     assert_stopped(status, &err, 130, d);
+    assert!(sent.elapsed().as_secs() < seconds, "{:?}", sent.elapsed());
+}
+
+#[test]
+fn sigint_stops_the_rasterizer_between_frames() {
+    sigint_stops_a_raster(&[], 20);
 }
 
 #[test]
@@ -566,27 +567,7 @@ fn sigint_stops_the_gpu_rasterizer_between_frames() {
     if common::gpu::gpu("sigint_stops_the_gpu_rasterizer_between_frames").is_none() {
         return;
     }
-    let dir = slow_scene("shadows = true", 4);
-    let d = dir.path();
-    let args = [
-        "raster",
-        "s.toml",
-        "--backend",
-        "wgpu",
-        "--mode",
-        "phong",
-        "--repeat",
-        "100000000",
-        "-o",
-        "o.exr",
-    ];
-    let mut run = spawn_phongref_in(d, &args, &[]);
-    run.expect_line("phongref: progress: ", 60.0);
-    let sent = std::time::Instant::now();
-    run.signal("INT");
-    let (status, err) = run.finish(20.0);
-    assert_stopped(status, &err, 130, d);
-    assert!(sent.elapsed().as_secs() < 5, "{:?}", sent.elapsed());
+    sigint_stops_a_raster(&["--backend", "wgpu"], 5);
 }
 
 #[test]
