@@ -21,17 +21,41 @@ use super::Wide;
 pub(crate) const STACK: usize = 64;
 
 /// The state of one closest-hit traversal, advanced a node or a leaf at a
-/// time: by [`closest`] to the end, or interleaved with other rays' by a
-/// stream.
+/// time: by [`subtree_closest`] to the end, or interleaved with other
+/// rays' by a stream.
 pub(crate) struct Closest {
     p: Prep,
+    at: At,
+    stack: [(u32, f32); STACK],
+}
+
+/// Where a closest-hit traversal is. Apart from the stack so that, copied
+/// into a local while the traversal runs ([`Closest::advance`]), it lives
+/// in registers: kept beside the stack, it went through memory at every
+/// visit.
+#[derive(Clone, Copy)]
+struct At {
+    /// The closest hit so far, or the ray's `tmax`.
     tmax: f32,
     /// Block << 2 | lane of the closest hit so far, or `u32::MAX`.
     best: u32,
     /// The node or leaf to visit next.
     cur: u32,
+    /// Entries on the stack.
     sp: usize,
-    stack: [(u32, f32); STACK],
+}
+
+impl At {
+    /// At `root`, nothing hit yet.
+    #[inline(always)]
+    fn start(p: &Prep, root: u32) -> At {
+        At {
+            tmax: p.tmax,
+            best: u32::MAX,
+            cur: root,
+            sp: 0,
+        }
+    }
 }
 
 impl Closest {
@@ -40,10 +64,7 @@ impl Closest {
     pub(crate) fn new(p: &Prep, root: u32) -> Closest {
         Closest {
             p: *p,
-            tmax: p.tmax,
-            best: u32::MAX,
-            cur: root,
-            sp: 0,
+            at: At::start(p, root),
             stack: [(0, 0.0); STACK],
         }
     }
@@ -52,22 +73,19 @@ impl Closest {
     #[inline(always)]
     pub(crate) fn reset(&mut self, p: &Prep) {
         self.p = *p;
-        self.tmax = p.tmax;
-        self.best = u32::MAX;
-        self.cur = 0;
-        self.sp = 0;
+        self.at = At::start(p, 0);
     }
 
     /// The node or leaf the next step visits.
     #[inline(always)]
     pub(crate) fn next(&self) -> u32 {
-        self.cur
+        self.at.cur
     }
 
     /// `(t, id)` of the closest hit, once [`Closest::step`] has finished.
     #[inline(always)]
     pub(crate) fn result(&self, w: &Wide) -> Option<(f32, u32)> {
-        w.found(self.tmax, self.best)
+        w.found(self.at.tmax, self.at.best)
     }
 
     /// Visits `cur` and chooses the next; false when the traversal is over.
@@ -78,95 +96,134 @@ impl Closest {
         w: &Wide,
         accept: &mut impl FnMut(u32, f32) -> Option<f32>,
     ) -> bool {
-        if !is_leaf(self.cur) {
-            if self.descend(k, w) {
-                return true;
-            }
-        } else {
-            self.leaf::<K, C>(k, w, accept);
-        }
-        // Pop the next entry still nearer than the closest hit so far.
-        while self.sp > 0 {
-            self.sp -= 1;
-            let (r, d) = self.stack[self.sp];
-            if d < self.tmax {
-                self.cur = r;
-                return true;
-            }
-        }
-        false
+        self.advance::<K, C, true>(k, w, accept)
     }
 
-    /// Tests the children of node `cur`; true if it chose one to visit
-    /// (the others hit are pushed, far first).
+    /// Visits nodes and leaves until the traversal is over (false), or,
+    /// with `ONE`, after the first (true if there is more).
     #[inline(always)]
-    fn descend<K: Kernels>(&mut self, k: K, w: &Wide) -> bool {
-        let n = &w.nodes[self.cur as usize];
-        let (mut mask, dist) = node(k, n, &self.p, self.tmax);
-        if mask == 0 {
-            return false;
-        }
-        let i = mask.trailing_zeros() as usize;
-        mask &= mask - 1;
-        if mask == 0 {
-            self.cur = n.child[i];
-            return true;
-        }
-        let j = mask.trailing_zeros() as usize;
-        mask &= mask - 1;
-        let (c0, d0, c1, d1) = (n.child[i], dist[i], n.child[j], dist[j]);
-        k.prefetch(w, c0);
-        k.prefetch(w, c1);
-        let sp = self.sp;
-        if mask == 0 {
-            // Two: visit the nearer, keep the farther.
-            let (near, far) = if d0 <= d1 {
-                (c0, (c1, d1))
-            } else {
-                (c1, (c0, d0))
-            };
-            self.stack[sp] = far;
-            self.sp = sp + 1;
-            self.cur = near;
-            return true;
-        }
-        // Three or more: push all, sort them far to near, take the nearest.
-        self.stack[sp] = (c0, d0);
-        self.stack[sp + 1] = (c1, d1);
-        let mut top = sp + 2;
-        while mask != 0 {
-            let s = mask.trailing_zeros() as usize;
-            mask &= mask - 1;
-            k.prefetch(w, n.child[s]);
-            self.stack[top] = (n.child[s], dist[s]);
-            top += 1;
-        }
-        sort_far_to_near(&mut self.stack[sp..top], |e| e.1);
-        self.sp = top - 1;
-        self.cur = self.stack[top - 1].0;
-        true
-    }
-
-    /// Tests the triangles of leaf `cur`.
-    #[inline(always)]
-    fn leaf<K: Kernels, const C: bool>(
+    fn advance<K: Kernels, const C: bool, const ONE: bool>(
         &mut self,
         k: K,
         w: &Wide,
         accept: &mut impl FnMut(u32, f32) -> Option<f32>,
-    ) {
-        let (a, b) = leaf_range(self.cur);
-        for (bi, blk) in w.blocks[a..b].iter().enumerate() {
-            let (mut mask, t) = tri4::<K, C>(k, blk, &self.p, self.tmax);
-            while mask != 0 {
-                let lane = mask.trailing_zeros();
-                mask &= mask - 1;
-                let tl = t[lane as usize];
-                if tl < self.tmax {
-                    if let Some(t) = accept(blk.id[lane as usize], tl) {
-                        self.tmax = t;
-                        self.best = ((a + bi) as u32) << 2 | lane;
+    ) -> bool {
+        let mut at = self.at;
+        let more = loop {
+            if !is_leaf(at.cur) {
+                if descend(k, w, &self.p, &mut at, &mut self.stack) {
+                    if ONE {
+                        break true;
                     }
+                    continue;
+                }
+            } else {
+                closest_in_leaf::<K, C>(k, w, &self.p, &mut at, accept);
+            }
+            if !pop(&mut at, &self.stack) {
+                break false;
+            }
+            if ONE {
+                break true;
+            }
+        };
+        self.at = at;
+        more
+    }
+}
+
+/// Pops the next entry still nearer than the closest hit so far into
+/// `cur`; false if none is left.
+#[inline(always)]
+fn pop(at: &mut At, stack: &[(u32, f32); STACK]) -> bool {
+    while at.sp > 0 {
+        at.sp -= 1;
+        let (r, d) = stack[at.sp];
+        if d < at.tmax {
+            at.cur = r;
+            return true;
+        }
+    }
+    false
+}
+
+/// Tests the children of node `cur`; true if it chose one to visit (the
+/// others hit are pushed, far first).
+#[inline(always)]
+fn descend<K: Kernels>(
+    k: K,
+    w: &Wide,
+    p: &Prep,
+    at: &mut At,
+    stack: &mut [(u32, f32); STACK],
+) -> bool {
+    let n = &w.nodes[at.cur as usize];
+    let (mut mask, dist) = node(k, n, p, at.tmax);
+    if mask == 0 {
+        return false;
+    }
+    let i = mask.trailing_zeros() as usize;
+    mask &= mask - 1;
+    if mask == 0 {
+        at.cur = n.child[i];
+        return true;
+    }
+    let j = mask.trailing_zeros() as usize;
+    mask &= mask - 1;
+    let (c0, d0, c1, d1) = (n.child[i], dist[i], n.child[j], dist[j]);
+    k.prefetch(w, c0);
+    k.prefetch(w, c1);
+    let sp = at.sp;
+    if mask == 0 {
+        // Two: visit the nearer, keep the farther.
+        let (near, far) = if d0 <= d1 {
+            (c0, (c1, d1))
+        } else {
+            (c1, (c0, d0))
+        };
+        stack[sp] = far;
+        at.sp = sp + 1;
+        at.cur = near;
+        return true;
+    }
+    // Three or more: push all, sort them far to near, take the nearest.
+    stack[sp] = (c0, d0);
+    stack[sp + 1] = (c1, d1);
+    let mut top = sp + 2;
+    while mask != 0 {
+        let s = mask.trailing_zeros() as usize;
+        mask &= mask - 1;
+        k.prefetch(w, n.child[s]);
+        stack[top] = (n.child[s], dist[s]);
+        top += 1;
+    }
+    sort_far_to_near(&mut stack[sp..top], |e| e.1);
+    at.sp = top - 1;
+    at.cur = stack[top - 1].0;
+    true
+}
+
+/// Tests the triangles of leaf `cur`, taking each candidate `accept` takes
+/// as the closest hit so far.
+#[inline(always)]
+fn closest_in_leaf<K: Kernels, const C: bool>(
+    k: K,
+    w: &Wide,
+    p: &Prep,
+    at: &mut At,
+    accept: &mut impl FnMut(u32, f32) -> Option<f32>,
+) {
+    let (a, b) = leaf_range(at.cur);
+    for (bi, blk) in w.blocks[a..b].iter().enumerate() {
+        let (mut mask, t) = tri4::<K, C>(k, blk, p, at.tmax);
+        while mask != 0 {
+            let lane = mask.trailing_zeros();
+            mask &= mask - 1;
+            let tl = t[lane as usize];
+            if tl < at.tmax {
+                if let Some(t) = accept(blk.id[lane as usize], tl) {
+                    at.tmax = t;
+                    at.best = ((a + bi) as u32) << 2 | lane;
                 }
             }
         }
@@ -184,8 +241,8 @@ pub(crate) fn subtree_closest<K: Kernels, const C: bool>(
     accept: &mut impl FnMut(u32, f32) -> Option<f32>,
 ) -> (f32, u32) {
     let mut s = Closest::new(p, root);
-    while s.step::<K, C>(k, w, accept) {}
-    (s.tmax, s.best)
+    s.advance::<K, C, false>(k, w, accept);
+    (s.at.tmax, s.at.best)
 }
 
 /// The state of one any-hit traversal (see [`Closest`]).
@@ -240,48 +297,73 @@ impl Occluded {
         w: &Wide,
         accept: &mut impl FnMut(u32, f32) -> bool,
     ) -> bool {
-        if !is_leaf(self.cur) {
-            let n = &w.nodes[self.cur as usize];
-            let (mask, _) = node(k, n, &self.p, self.p.tmax);
-            if mask != 0 {
-                let (stack, sp) = (&mut self.stack, &mut self.sp);
-                let i = push_any_order(k, w, mask, stack, sp, |s| (n.child[s], n.child[s]));
-                self.cur = n.child[i];
-                return true;
-            }
-        } else if self.leaf::<K, C>(k, w, accept) {
-            self.hit = true;
-            return false;
-        }
-        if self.sp == 0 {
-            return false;
-        }
-        self.sp -= 1;
-        self.cur = self.stack[self.sp];
-        true
+        self.advance::<K, C, true>(k, w, accept)
     }
 
-    /// True if `accept` takes a candidate of leaf `cur`.
+    /// Visits nodes and leaves until the traversal is over (false), or,
+    /// with `ONE`, after the first (true if there is more). The position
+    /// and the stack depth are locals while it runs (see [`At`]).
     #[inline(always)]
-    fn leaf<K: Kernels, const C: bool>(
-        &self,
+    fn advance<K: Kernels, const C: bool, const ONE: bool>(
+        &mut self,
         k: K,
         w: &Wide,
         accept: &mut impl FnMut(u32, f32) -> bool,
     ) -> bool {
-        let (a, b) = leaf_range(self.cur);
-        for blk in &w.blocks[a..b] {
-            let (mut mask, t) = tri4::<K, C>(k, blk, &self.p, self.p.tmax);
-            while mask != 0 {
-                let lane = mask.trailing_zeros() as usize;
-                mask &= mask - 1;
-                if accept(blk.id[lane], t[lane]) {
-                    return true;
+        let (mut cur, mut sp) = (self.cur, self.sp);
+        let more = loop {
+            if !is_leaf(cur) {
+                let n = &w.nodes[cur as usize];
+                let (mask, _) = node(k, n, &self.p, self.p.tmax);
+                if mask != 0 {
+                    let stack = &mut self.stack;
+                    let i =
+                        push_any_order(k, w, mask, stack, &mut sp, |s| (n.child[s], n.child[s]));
+                    cur = n.child[i];
+                    if ONE {
+                        break true;
+                    }
+                    continue;
                 }
+            } else if any_in_leaf::<K, C>(k, w, &self.p, cur, accept) {
+                self.hit = true;
+                break false;
+            }
+            if sp == 0 {
+                break false;
+            }
+            sp -= 1;
+            cur = self.stack[sp];
+            if ONE {
+                break true;
+            }
+        };
+        (self.cur, self.sp) = (cur, sp);
+        more
+    }
+}
+
+/// True if `accept` takes a candidate of leaf `r` (any hit).
+#[inline(always)]
+fn any_in_leaf<K: Kernels, const C: bool>(
+    k: K,
+    w: &Wide,
+    p: &Prep,
+    r: u32,
+    accept: &mut impl FnMut(u32, f32) -> bool,
+) -> bool {
+    let (a, b) = leaf_range(r);
+    for blk in &w.blocks[a..b] {
+        let (mut mask, t) = tri4::<K, C>(k, blk, p, p.tmax);
+        while mask != 0 {
+            let lane = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            if accept(blk.id[lane], t[lane]) {
+                return true;
             }
         }
-        false
     }
+    false
 }
 
 /// True if `accept` takes a candidate below `root`.
@@ -294,7 +376,7 @@ pub(crate) fn subtree_occluded<K: Kernels, const C: bool>(
     mut accept: impl FnMut(u32, f32) -> bool,
 ) -> bool {
     let mut s = Occluded::new(p, root);
-    while s.step::<K, C>(k, w, &mut accept) {}
+    s.advance::<K, C, false>(k, w, &mut accept);
     s.hit
 }
 
