@@ -178,6 +178,21 @@ impl<R: Real> Light<R> {
         }
     }
 
+    /// The unit direction from `p` toward this light's sample `uv` and its
+    /// distance ([`Incident::dir`] and [`Incident::dist`], without the
+    /// intensity): what a shadow ray needs.
+    #[inline(always)]
+    pub(crate) fn toward(&self, p: V3<R>, uv: [R; 2]) -> (V3<R>, R) {
+        let Some(q) = self.sample_point(uv) else {
+            let Emitter::Directional { to_light } = self.emitter else {
+                unreachable!("only directional lights have no sample point")
+            };
+            return (to_light, R::infinity());
+        };
+        let (dist, dir) = (q - p).length_and_unit();
+        (dir.unwrap_or_else(V3::zero), dist)
+    }
+
     /// What reaches `p` from this light's sample `uv` (ignored by point,
     /// spot and directional lights).
     pub fn incident(&self, p: V3<R>, uv: [R; 2]) -> Incident<R> {
@@ -195,19 +210,15 @@ impl<R: Real> Light<R> {
         spot: bool,
         attenuation: bool,
     ) -> Incident<R> {
-        let Some(q) = self.sample_point(uv) else {
-            let Emitter::Directional { to_light } = self.emitter else {
-                unreachable!("only directional lights have no sample point")
-            };
+        let (dir, dist) = self.toward(p, uv);
+        if let Emitter::Directional { .. } = self.emitter {
+            // Neither attenuated nor in a cone.
             return Incident {
                 intensity: self.color,
-                dir: to_light,
-                dist: R::infinity(),
+                dir,
+                dist,
             };
-        };
-        let offset = q - p;
-        let dist = offset.length();
-        let dir = offset.try_normalize().unwrap_or_else(V3::zero);
+        }
         let mut scale = if attenuation {
             self.attenuation.factor(dist)
         } else {

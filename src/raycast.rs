@@ -553,9 +553,9 @@ impl<'a> RayCaster<'a> {
             light: &Light<R>,
             uv: [f64; 2],
         ) -> Option<(DVec3, f64)> {
-            let inc = light.incident(sp.p.cast(), uv.map(R::of));
-            (sp.n.cast::<R>().dot(inc.dir) > R::zero())
-                .then(|| (DVec3::from(inc.dir.to_f64()), inc.dist.to_f64()))
+            let (dir, dist) = light.toward(sp.p.cast(), uv.map(R::of));
+            (sp.n.cast::<R>().dot(dir) > R::zero())
+                .then(|| (DVec3::from(dir.to_f64()), dist.to_f64()))
         }
         match self.precision {
             Precision::F64 => toward(&surf.sp, &self.lights[li], uv),

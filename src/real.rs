@@ -116,12 +116,13 @@ impl<R: Real> V3<R> {
     /// The unit vector along `self`, or `None` if it has no direction
     /// (zero length, or not finite).
     pub fn try_normalize(self) -> Option<Self> {
+        self.length_and_unit().1
+    }
+    /// [`V3::length`] and [`V3::try_normalize`] at the cost of one length.
+    pub fn length_and_unit(self) -> (R, Option<Self>) {
         let len = self.length();
-        if len > R::zero() && len.is_finite() {
-            Some(self / len)
-        } else {
-            None
-        }
+        let unit = (len > R::zero() && len.is_finite()).then(|| self / len);
+        (len, unit)
     }
     /// Per-component product (colours).
     pub fn mul_elem(self, o: Self) -> Self {
