@@ -211,6 +211,19 @@ impl<R: Real> Light<R> {
         attenuation: bool,
     ) -> Incident<R> {
         let (dir, dist) = self.toward(p, uv);
+        self.incident_toward(dir, dist, spot, attenuation)
+    }
+
+    /// [`Light::incident_with`] from the direction and distance
+    /// [`Light::toward`] gave.
+    #[inline(always)]
+    pub(crate) fn incident_toward(
+        &self,
+        dir: V3<R>,
+        dist: R,
+        spot: bool,
+        attenuation: bool,
+    ) -> Incident<R> {
         if let Emitter::Directional { .. } = self.emitter {
             // Neither attenuated nor in a cone.
             return Incident {

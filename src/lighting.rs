@@ -214,18 +214,23 @@ pub fn shade<R: Real>(
     mut sample_uv: impl FnMut(usize, u32) -> [R; 2],
     visibility: impl FnMut(usize, u32, &Incident<R>) -> R,
 ) -> V3<R> {
-    shade_with::<R, General>(sp, m, env, |l, s| Some(sample_uv(l, s)), visibility)
+    let uv = |l, s| Some(sample_uv(l, s));
+    shade_with::<R, General>(sp, m, env, uv, |_, _| None, visibility)
 }
 
 /// The equation with only the terms of kernel `K`: identical to [`shade`]
 /// for a scene that needs no more than those terms. `sample_uv` may
 /// answer `None` to stop sampling a light (cancelled work, whose value is
-/// then thrown away).
+/// then thrown away). `toward(light, sample)` may give the direction and
+/// distance to that sample from `sp.p` if the caller has them already
+/// (from [`crate::light::Light::toward`], so the same values); `None`
+/// computes them.
 pub(crate) fn shade_with<R: Real, K: Kernel>(
     sp: &ShadingPoint<R>,
     m: &Material<R>,
     env: &Environment<R>,
     mut sample_uv: impl FnMut(usize, u32) -> Option<[R; 2]>,
+    mut toward: impl FnMut(usize, u32) -> Option<(V3<R>, R)>,
     mut visibility: impl FnMut(usize, u32, &Incident<R>) -> R,
 ) -> V3<R> {
     let mut color = m.emission + m.ka.mul_elem(env.ambient);
@@ -244,7 +249,8 @@ pub(crate) fn shade_with<R: Real, K: Kernel>(
             } else {
                 [R::zero(); 2]
             };
-            let inc = light.incident_with(sp.p, uv, K::SPOT, K::ATTENUATION);
+            let (dir, dist) = toward(index, s).unwrap_or_else(|| light.toward(sp.p, uv));
+            let inc = light.incident_toward(dir, dist, K::SPOT, K::ATTENUATION);
             let c = direct_with(m, env.model, sp.n, sp.v, &inc, K::SPECULAR);
             if c.is_zero() {
                 continue;

@@ -165,8 +165,18 @@ struct TileState<'t> {
 /// see.
 type ShadowQuery = (Ray64, f64, f64, Option<Prim>);
 
-/// Visibility traced ahead of shading, `[light][sample][lane]`.
-type Ahead = Vec<Vec<[Option<bool>; PACKET]>>;
+/// Shadow rays traced ahead of shading, `[light][sample][lane]`.
+type Ahead = Vec<Vec<[Option<Traced>; PACKET]>>;
+
+/// A light sample a point faces, as [`RayCaster::trace_ahead`] found it:
+/// the direction and distance to it (in the render's precision, widened
+/// to f64 exactly), and its visibility if traced.
+#[derive(Clone, Copy)]
+struct Traced {
+    dir: DVec3,
+    dist: f64,
+    visible: Option<bool>,
+}
 
 /// Scenes with fewer triangles are traced one ray at a time: a packet
 /// saves traversal work, and a tree this small (or one of analytic
@@ -450,16 +460,15 @@ impl<'a> RayCaster<'a> {
         }
     }
 
-    /// The lighting equation at `surf`; `ahead(light, sample)` is the
-    /// visibility of that light sample if it was traced ahead
-    /// ([`RayCaster::trace_ahead`]).
+    /// The lighting equation at `surf`; `ahead(light, sample)` is that
+    /// light sample as [`RayCaster::trace_ahead`] found it, if it did.
     fn shade_hit<K: Kernel>(
         &self,
         surf: &Surface,
         pixel: u64,
         ps: u32,
         shadow_rays: &mut u64,
-        ahead: impl Fn(usize, u32) -> Option<bool>,
+        ahead: impl Fn(usize, u32) -> Option<Traced>,
     ) -> V3<f64> {
         let m = surf.material as usize;
         let at = (pixel, ps);
@@ -518,9 +527,16 @@ impl<'a> RayCaster<'a> {
                         [0.0; 2]
                     };
                     let (dir, dist) = self.toward_light(surf, li, uv)?;
-                    Some(self.shadow_query(surf, dir, dist))
+                    Some((dir, dist, self.shadow_query(surf, dir, dist)))
                 };
-                let found: [Option<ShadowQuery>; PACKET] = std::array::from_fn(query);
+                let found: [Option<(DVec3, f64, ShadowQuery)>; PACKET] = std::array::from_fn(query);
+                let mut row = found.map(|f| {
+                    f.map(|(dir, dist, _)| Traced {
+                        dir,
+                        dist,
+                        visible: None,
+                    })
+                });
                 let mut lanes = [0; PACKET];
                 let mut n = 0;
                 for (l, q) in found.iter().enumerate() {
@@ -529,14 +545,17 @@ impl<'a> RayCaster<'a> {
                         n += 1;
                     }
                 }
-                let mut row = [None; PACKET];
                 if n >= 2 {
                     let queries: [ShadowQuery; PACKET] = std::array::from_fn(|k| {
-                        found[lanes[k.min(n - 1)]].expect("`lanes` holds lanes with a query")
+                        found[lanes[k.min(n - 1)]]
+                            .expect("`lanes` holds lanes with a query")
+                            .2
                     });
                     let occluded = self.accel.occluded_packet(self.geometry, &queries[..n]);
                     for (k, &l) in lanes[..n].iter().enumerate() {
-                        row[l] = Some(occluded & (1 << k) == 0);
+                        if let Some(t) = &mut row[l] {
+                            t.visible = Some(occluded & (1 << k) == 0);
+                        }
                     }
                 }
                 rows.push(row);
@@ -572,7 +591,7 @@ impl<'a> RayCaster<'a> {
         material: &Material<R>,
         (pixel, ps): (u64, u32),
         shadow_rays: &mut u64,
-        ahead: impl Fn(usize, u32) -> Option<bool>,
+        ahead: impl Fn(usize, u32) -> Option<Traced>,
     ) -> V3<R> {
         let sp = ShadingPoint {
             p: surf.sp.p.cast(),
@@ -594,12 +613,17 @@ impl<'a> RayCaster<'a> {
                 (!self.cancel.is_cancelled())
                     .then(|| light_uv(pixel, ps, li, s, lights[li].samples).map(R::of))
             },
+            // Found ahead in precision `R`: narrowing back is exact.
+            |li, s| {
+                let t = ahead(li, s)?;
+                Some((V3::<f64>::from_dvec(t.dir).cast::<R>(), R::of(t.dist)))
+            },
             |li, ls, inc| {
                 if !self.plan.occludable[li] {
                     return R::one();
                 }
                 *shadow_rays += 1;
-                let visible = ahead(li, ls).unwrap_or_else(|| {
+                let visible = ahead(li, ls).and_then(|t| t.visible).unwrap_or_else(|| {
                     let l = DVec3::from(inc.dir.to_f64());
                     let (ray, t_min, t_max, skip) = self.shadow_query(surf, l, inc.dist.to_f64());
                     !self.accel.occluded(self.geometry, &ray, t_min, t_max, skip)

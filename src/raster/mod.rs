@@ -160,6 +160,7 @@ fn shade_kernel<K: Kernel>(r: &Rasterizer, sp: &ShadingPoint<f32>, material: u32
         &r.materials[material as usize],
         &env,
         |li, s| Some(r.light_uv[li][s as usize]),
+        |_, _| None,
         |_, _, _| 1.0,
     )
 }
