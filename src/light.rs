@@ -183,7 +183,15 @@ impl<R: Real> Light<R> {
     /// intensity): what a shadow ray needs.
     #[inline(always)]
     pub(crate) fn toward(&self, p: V3<R>, uv: [R; 2]) -> (V3<R>, R) {
-        let Some(q) = self.sample_point(uv) else {
+        self.toward_point(self.sample_point(uv), p)
+    }
+
+    /// [`Light::toward`] from the sample point `q` that
+    /// [`Light::sample_point`] gave: for callers that shade several points
+    /// toward the same sample.
+    #[inline(always)]
+    pub(crate) fn toward_point(&self, q: Option<V3<R>>, p: V3<R>) -> (V3<R>, R) {
+        let Some(q) = q else {
             let Emitter::Directional { to_light } = self.emitter else {
                 unreachable!("only directional lights have no sample point")
             };
@@ -240,15 +248,20 @@ impl<R: Real> Light<R> {
         if let (true, Some(cone)) = (spot, &self.cone) {
             scale = scale * cone.factor(dir);
         }
-        // Saturate instead of overflowing, so that a zero coefficient later
-        // gives 0, never inf * 0 = NaN.
-        let big = R::max_value();
-        let intensity = (self.color * scale).map(|c| c.min(big));
         Incident {
-            intensity,
+            intensity: self.scaled(scale),
             dir,
             dist,
         }
+    }
+
+    /// The light's colour times `scale` (its attenuation and cone factor),
+    /// saturated instead of overflowing, so that a zero coefficient later
+    /// gives 0, never inf * 0 = NaN.
+    #[inline(always)]
+    pub(crate) fn scaled(&self, scale: R) -> V3<R> {
+        let big = R::max_value();
+        (self.color * scale).map(|c| c.min(big))
     }
 
     /// The same light in another precision.

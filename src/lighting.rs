@@ -12,8 +12,8 @@
 //! `f32`. Visibility is a callback, so the ray caster traces shadow rays and
 //! the rasterizer answers 1.
 
-use crate::light::{Incident, Light};
-use crate::real::{Real, V3};
+use crate::light::{Emitter, Incident, Light};
+use crate::real::{Lanes3, Real, V3};
 
 /// Which specular term the scene uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
@@ -76,11 +76,18 @@ pub fn specular_factor<R: Real>(
     n_dot_l: R,
     shininess: R,
 ) -> R {
+    match specular_cosine(model, n, v, l, n_dot_l) {
+        Some(cosine) => cosine.powf(shininess),
+        None => R::zero(),
+    }
+}
+
+/// The cosine [`specular_factor`] raises to the power `n`, `N.H` or
+/// `R.V` held in [0, 1]; `None` where `L = -V`.
+#[inline(always)]
+fn specular_cosine<R: Real>(model: Model, n: V3<R>, v: V3<R>, l: V3<R>, n_dot_l: R) -> Option<R> {
     let cosine = match model {
-        Model::Blinn => match (l + v).try_normalize() {
-            Some(h) => n.dot(h),
-            None => return R::zero(),
-        },
+        Model::Blinn => n.dot((l + v).try_normalize()?),
         Model::Phong => {
             let two = R::one() + R::one();
             let r = n * (two * n_dot_l) - l;
@@ -89,7 +96,7 @@ pub fn specular_factor<R: Real>(
     };
     // Rounding can push a cosine of unit vectors just past 1; clamp so a huge
     // exponent cannot overflow.
-    cosine.max(R::zero()).min(R::one()).powf(shininess)
+    Some(cosine.max(R::zero()).min(R::one()))
 }
 
 /// `kd max(0, N.L) + spec`, times the incident intensity: the unshadowed
@@ -130,8 +137,15 @@ fn direct_with<R: Real>(
     } else {
         specular_factor(model, n, v, inc.dir, n_dot_l, m.shininess)
     };
+    reflected(m, n_dot_l, spec, inc.intensity)
+}
+
+/// `(kd N.L + ks spec) I`: what a light sample reflects, given its cosine,
+/// specular factor and intensity.
+#[inline(always)]
+fn reflected<R: Real>(m: &Material<R>, n_dot_l: R, spec: R, intensity: V3<R>) -> V3<R> {
     let reflect = m.kd * n_dot_l + m.ks * spec;
-    reflect.mul_elem(inc.intensity)
+    reflect.mul_elem(intensity)
 }
 
 /// Everything the equation needs about the point being shaded.
@@ -271,3 +285,155 @@ pub(crate) fn shade_with<R: Real, K: Kernel>(
     // stored ([`crate::film::Repairs`]).
     color
 }
+
+/// `N` shading points in lanes ([`ShadingPoint`]'s fields, lane by lane).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct PointLanes<R, const N: usize> {
+    /// World positions.
+    pub p: Lanes3<R, N>,
+    /// Unit shading normals.
+    pub n: Lanes3<R, N>,
+    /// Unit vectors toward the eye.
+    pub v: Lanes3<R, N>,
+}
+
+impl<R: Real, const N: usize> Default for PointLanes<R, N> {
+    fn default() -> Self {
+        let zero = Lanes3::default();
+        PointLanes {
+            p: zero,
+            n: zero,
+            v: zero,
+        }
+    }
+}
+
+/// [`shade_with`] at `N` points of one material at once, unshadowed (every
+/// visibility 1) and with the same area-light samples for every point (the
+/// rasterizer's case): lane `j` of the result has the bits [`shade_with`]
+/// gives for lane `j` of `pts`. The straight-line arithmetic runs on all
+/// lanes, where it vectorises; each branch of the scalar equation becomes
+/// a choice per lane, made after the lane has computed both sides; the
+/// powers (`powf`) are taken lane by lane, for the first `live` lanes
+/// only (the others' results are not meant to be used).
+#[inline(always)]
+pub(crate) fn shade_lanes<R: Real, K: Kernel, const N: usize>(
+    pts: &PointLanes<R, N>,
+    live: usize,
+    m: &Material<R>,
+    env: &Environment<R>,
+    mut sample_uv: impl FnMut(usize, u32) -> [R; 2],
+) -> Lanes3<R, N> {
+    let mut color = Lanes3::splat(m.emission + m.ka.mul_elem(env.ambient));
+    let live = live.min(N);
+    for (index, light) in env.lights.iter().enumerate() {
+        let area = K::AREA && light.is_area();
+        let count = if area { light.samples.max(1) } else { 1 };
+        let mut sum = Lanes3::<R, N>::default();
+        for s in 0..count {
+            let uv = if area {
+                sample_uv(index, s)
+            } else {
+                [R::zero(); 2]
+            };
+            let c = direct_lanes::<R, K, N>(pts, live, m, env.model, light, uv);
+            // The scalar equation skips a zero contribution; adding it
+            // changes no bit, as a sum that starts at +0 is never -0.
+            for j in 0..N {
+                sum.set(j, sum.get(j) + c.get(j));
+            }
+        }
+        let count = R::of(count as f64);
+        for j in 0..N {
+            color.set(j, color.get(j) + sum.get(j) / count);
+        }
+    }
+    color
+}
+
+/// [`Light::incident_with`] and [`direct_with`] at `N` points for one
+/// light sample `uv`, lane by lane.
+#[inline(always)]
+fn direct_lanes<R: Real, K: Kernel, const N: usize>(
+    pts: &PointLanes<R, N>,
+    live: usize,
+    m: &Material<R>,
+    model: Model,
+    light: &Light<R>,
+    uv: [R; 2],
+) -> Lanes3<R, N> {
+    let q = light.sample_point(uv);
+    let (mut dir, mut dist) = (Lanes3::<R, N>::default(), [R::zero(); N]);
+    let mut n_dot_l = [R::zero(); N];
+    for j in 0..N {
+        let (d, l) = light.toward_point(q, pts.p.get(j));
+        dir.set(j, d);
+        dist[j] = l;
+        n_dot_l[j] = pts.n.get(j).dot(d);
+    }
+    let intensity = incident_lanes::<R, K, N>(light, &dir, &dist, live);
+    let mut spec = [R::zero(); N];
+    if K::SPECULAR && !m.ks.is_zero() {
+        let mut cosine = [None; N];
+        for j in 0..N {
+            let (n, v) = (pts.n.get(j), pts.v.get(j));
+            cosine[j] = specular_cosine(model, n, v, dir.get(j), n_dot_l[j]);
+        }
+        for j in 0..live {
+            // As the scalar equation: no power where it returns early.
+            if let (false, Some(c)) = (n_dot_l[j] <= R::zero(), cosine[j]) {
+                spec[j] = c.powf(m.shininess);
+            }
+        }
+    }
+    let mut out = Lanes3::default();
+    for j in 0..N {
+        let c = if K::SPECULAR {
+            reflected(m, n_dot_l[j], spec[j], intensity.get(j))
+        } else {
+            (m.kd * n_dot_l[j]).mul_elem(intensity.get(j))
+        };
+        out.set(
+            j,
+            if n_dot_l[j] <= R::zero() {
+                V3::zero()
+            } else {
+                c
+            },
+        );
+    }
+    out
+}
+
+/// [`Light::incident_toward`]'s intensity at `N` points, lane by lane
+/// (the spot cone's power for the first `live` lanes only).
+#[inline(always)]
+fn incident_lanes<R: Real, K: Kernel, const N: usize>(
+    light: &Light<R>,
+    dir: &Lanes3<R, N>,
+    dist: &[R; N],
+    live: usize,
+) -> Lanes3<R, N> {
+    if let Emitter::Directional { .. } = light.emitter {
+        return Lanes3::splat(light.color);
+    }
+    let mut scale = [R::one(); N];
+    if K::ATTENUATION {
+        for j in 0..N {
+            scale[j] = light.attenuation.factor(dist[j]);
+        }
+    }
+    if let (true, Some(cone)) = (K::SPOT, &light.cone) {
+        for j in 0..live {
+            scale[j] = scale[j] * cone.factor(dir.get(j));
+        }
+    }
+    let mut out = Lanes3::default();
+    for j in 0..N {
+        out.set(j, light.scaled(scale[j]));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests;

@@ -173,3 +173,44 @@ impl<R: Real> Div<R> for V3<R> {
         v3(self.x / s, self.y / s, self.z / s)
     }
 }
+
+/// `N` [`V3`]s in lanes, a component array each, so that a loop over the
+/// lanes compiles to vector instructions. Each lane holds its own vector,
+/// computed with the same operations as a lone [`V3`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Lanes3<R, const N: usize> {
+    /// The lanes' first components.
+    pub x: [R; N],
+    /// The lanes' second components.
+    pub y: [R; N],
+    /// The lanes' third components.
+    pub z: [R; N],
+}
+
+impl<R: Real, const N: usize> Lanes3<R, N> {
+    /// Every lane `v`.
+    #[inline(always)]
+    pub fn splat(v: V3<R>) -> Self {
+        Lanes3 {
+            x: [v.x; N],
+            y: [v.y; N],
+            z: [v.z; N],
+        }
+    }
+    /// Lane `j`.
+    #[inline(always)]
+    pub fn get(&self, j: usize) -> V3<R> {
+        v3(self.x[j], self.y[j], self.z[j])
+    }
+    /// Sets lane `j` to `v`.
+    #[inline(always)]
+    pub fn set(&mut self, j: usize, v: V3<R>) {
+        (self.x[j], self.y[j], self.z[j]) = (v.x, v.y, v.z);
+    }
+}
+
+impl<R: Real, const N: usize> Default for Lanes3<R, N> {
+    fn default() -> Self {
+        Self::splat(V3::zero())
+    }
+}

@@ -43,9 +43,11 @@ use crate::cancel::Cancel;
 use crate::film::{Film, Repairs};
 use crate::geometry::Geometry;
 use crate::light::Light;
-use crate::lighting::{shade_with, Environment, Kernel, Material, ShadingPoint};
+use crate::lighting::{
+    shade_lanes, shade_with, Environment, Kernel, Material, PointLanes, ShadingPoint,
+};
 use crate::plan::{KernelJob, Plan};
-use crate::real::V3;
+use crate::real::{Lanes3, V3};
 use crate::sampling::{hash4, stratified, unit2};
 use crate::scene::Scene;
 
@@ -142,6 +144,8 @@ pub struct Rasterizer<'a> {
     plan: Plan,
     /// The lighting kernel the plan picked, chosen once, not per pixel.
     shade: ShadeFn,
+    /// The same kernel at `LANES` points at once.
+    shade_lanes: ShadeLanesFn,
 }
 
 /// One evaluation of the lighting equation in f32 with a chosen kernel.
@@ -165,13 +169,68 @@ fn shade_kernel<K: Kernel>(r: &Rasterizer, sp: &ShadingPoint<f32>, material: u32
     )
 }
 
-/// Picks [`shade_kernel`] for a plan's kernel.
+/// Pixels `phong` shades at once: four f64 lanes of AVX2 for the
+/// interpolation, four f32 lanes for the equation.
+pub(crate) const LANES: usize = 4;
+
+/// [`lighting::shade_lanes`](crate::lighting) at `LANES` points of one
+/// material with a chosen kernel, the first `live` of them wanted.
+type ShadeLanesFn =
+    for<'r, 's> fn(&'r Rasterizer<'s>, &PointLanes<f32, LANES>, usize, u32) -> Lanes3<f32, LANES>;
+
+/// `lighting::shade_lanes` for kernel `K` (what [`shade_kernel`] gives,
+/// lane by lane), compiled for AVX2 where the CPU has it.
+fn shade_lanes_kernel<K: Kernel>(
+    r: &Rasterizer,
+    pts: &PointLanes<f32, LANES>,
+    live: usize,
+    material: u32,
+) -> Lanes3<f32, LANES> {
+    avx2::run(LaneShading::<K> {
+        r,
+        pts,
+        live,
+        material,
+        kernel: std::marker::PhantomData,
+    })
+}
+
+/// One call of [`shade_lanes_kernel`].
+struct LaneShading<'a, 'b, K> {
+    r: &'a Rasterizer<'b>,
+    pts: &'a PointLanes<f32, LANES>,
+    live: usize,
+    material: u32,
+    kernel: std::marker::PhantomData<K>,
+}
+
+impl<K: Kernel> avx2::Task for LaneShading<'_, '_, K> {
+    type Out = Lanes3<f32, LANES>;
+    #[inline(always)]
+    fn run(self) -> Self::Out {
+        let r = self.r;
+        let env = Environment {
+            lights: &r.lights,
+            ambient: r.ambient,
+            model: r.scene.render.model,
+        };
+        shade_lanes::<f32, K, LANES>(
+            self.pts,
+            self.live,
+            &r.materials[self.material as usize],
+            &env,
+            |li, s| r.light_uv[li][s as usize],
+        )
+    }
+}
+
+/// Picks [`shade_kernel`] and [`shade_lanes_kernel`] for a plan's kernel.
 struct PickShade;
 
 impl KernelJob for PickShade {
-    type Output = ShadeFn;
-    fn run<K: Kernel>(self) -> ShadeFn {
-        shade_kernel::<K>
+    type Output = (ShadeFn, ShadeLanesFn);
+    fn run<K: Kernel>(self) -> Self::Output {
+        (shade_kernel::<K>, shade_lanes_kernel::<K>)
     }
 }
 
@@ -243,6 +302,7 @@ impl<'a> Rasterizer<'a> {
     fn with_plan(scene: &'a Scene, geometry: &Geometry, plan: Plan) -> Self {
         let lights: Vec<Light<f32>> = scene.lights.iter().map(|l| l.cast()).collect();
         let light_uv = fixed_light_samples(&lights);
+        let (shade, shade_lanes) = plan.dispatch(PickShade);
         Rasterizer {
             scene,
             mesh: IndexedMesh::build(geometry),
@@ -251,7 +311,8 @@ impl<'a> Rasterizer<'a> {
             ambient: scene.render.ambient.cast(),
             light_uv,
             scratch: Mutex::new(Scratch::default()),
-            shade: plan.dispatch(PickShade),
+            shade,
+            shade_lanes,
             plan,
         }
     }

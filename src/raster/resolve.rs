@@ -16,9 +16,10 @@ use std::sync::atomic::{AtomicU32, AtomicU8, Ordering};
 use glam::DVec3;
 
 use super::coverage::{Viewport, EMPTY, FRONT};
-use super::{Mode, Rasterizer};
+use super::mesh::Vertex;
+use super::{Mode, Rasterizer, LANES};
 use crate::film::Repairs;
-use crate::lighting::ShadingPoint;
+use crate::lighting::{PointLanes, ShadingPoint};
 use crate::real::V3;
 
 /// One frame's shading.
@@ -84,7 +85,7 @@ impl Frame<'_> {
         // vertices' (gouraud).
         let mut lit = (usize::MAX, [[0.0f32; 3]; 3]);
         fill_background(rgb, alpha, &self.bg, w);
-        for_runs(keys, w, self.id_mask, |i, x, row, t, len| {
+        for Run { i, x, row, t, len } in Runs::new(keys, w, self.id_mask) {
             let y = (first_row + row) as u32;
             let tri = tri.get(self, t);
             if mode != Mode::Phong && lit.0 != t {
@@ -105,16 +106,12 @@ impl Frame<'_> {
             } else if mode == Mode::Gouraud {
                 self.gouraud_run(tri, x, y, &lit.1, rgb, &mut out.repairs);
             } else {
-                for (k, p) in rgb.chunks_exact_mut(3).enumerate() {
-                    let px = [(x + k) as u32, y];
-                    out.evaluations += 1;
-                    let c = self.phong(tri, px);
-                    p.copy_from_slice(&out.repairs.store_rgb(c.map(f64::from), (px[0], y)));
-                }
+                out.evaluations += len as u64;
+                self.phong_run(tri, x, y, rgb, &mut out.repairs);
             }
             alpha[i..i + len].fill(1.0);
             out.pixels += len as u64;
-        });
+        }
         out
     }
 
@@ -124,41 +121,67 @@ impl Frame<'_> {
         (!front && self.r.scene.render.two_sided) as usize
     }
 
-    /// Perspective-correct barycentrics of triangle `tri` at the centre of
-    /// pixel `px`: the weights `l` with `sum l_k (x_k, y_k) = (x, y) sum l_k
-    /// w_k` in clip space, i.e. the point of the triangle's plane on the
-    /// pixel's ray.
-    fn barycentrics(&self, [x, y]: [u32; 2], tri: &Tri) -> [f64; 3] {
-        let nx = 2.0 * (x as f64 + 0.5) / self.view.width as f64 - 1.0;
+    /// NDC x of the centres of pixel column `x`.
+    fn ndc_x(&self, x: usize) -> f64 {
+        2.0 * (x as f64 + 0.5) / self.view.width as f64 - 1.0
+    }
+
+    /// What the barycentrics of `tri` need of pixel row `y`: per vertex
+    /// `y_k - ny w_k` in clip space, `ny` the row centres' NDC y.
+    fn row_terms(&self, y: u32, tri: &Tri) -> [f64; 3] {
         let ny = 1.0 - 2.0 * (y as f64 + 0.5) / self.view.height as f64;
-        let v = tri.clip;
-        let a = v.map(|c| c[0] - nx * c[2]);
-        let b = v.map(|c| c[1] - ny * c[2]);
-        let l = [
-            a[1] * b[2] - a[2] * b[1],
-            a[2] * b[0] - a[0] * b[2],
-            a[0] * b[1] - a[1] * b[0],
-        ];
-        let sum = l[0] + l[1] + l[2];
-        if sum.is_normal() {
-            l.map(|x| x / sum)
-        } else {
-            // Only an edge-on triangle, which covers no pixel centre.
-            [1.0 / 3.0; 3]
+        tri.clip.map(|c| c[1] - ny * c[2])
+    }
+
+    /// Phong pixels: a run of pixels of `tri` (row `y`, from column `x`;
+    /// `rgb` is theirs), [`LANES`] at a time: each lane's position and
+    /// normal interpolated ([`Frame::phong_point`]), then the equation in
+    /// lanes, whose lanes have the bits one evaluation would give. Lanes
+    /// past the run compute a pixel nobody stores.
+    #[inline(always)]
+    fn phong_run(&self, tri: &Tri, x: usize, y: u32, rgb: &mut [f32], repairs: &mut Repairs) {
+        let b = self.row_terms(y, tri);
+        let c = tri.verts.map(|i| &self.r.mesh.vertices[i as usize]);
+        // What a normal that vanishes falls back to.
+        let face = face_normal(c.map(|v| v.p));
+        let material = self.r.mesh.materials[tri.t];
+        for (q, out) in rgb.chunks_mut(3 * LANES).enumerate() {
+            let x0 = x + LANES * q;
+            let mut pts = PointLanes::default();
+            for j in 0..LANES {
+                let lam = barycentrics(self.ndc_x(x0 + j), b, &tri.clip);
+                let sp = self.phong_point(lam, &c, face, tri.side);
+                pts.p.set(j, sp.p);
+                pts.n.set(j, sp.n);
+                pts.v.set(j, sp.v);
+            }
+            let col = (self.r.shade_lanes)(self.r, &pts, out.len() / 3, material);
+            for (j, p) in out.chunks_exact_mut(3).enumerate() {
+                let v = col.get(j);
+                let at = ((x0 + j) as u32, y);
+                p.copy_from_slice(&repairs.store_rgb([v.x, v.y, v.z].map(f64::from), at));
+            }
         }
     }
 
-    /// Per-pixel lighting: interpolated position and raw normal, the normal
-    /// normalised (the face normal if it vanishes, as in the ray caster).
-    fn phong(&self, tri: &Tri, px: [u32; 2]) -> [f32; 3] {
-        let lam = self.barycentrics(px, tri);
-        let c = tri.verts.map(|i| &self.r.mesh.vertices[i as usize]);
+    /// The shading point of a Phong pixel with perspective-correct
+    /// barycentrics `lam` on the triangle of vertices `c` lit on `side`:
+    /// interpolated position and raw normal, the normal normalised (`face`,
+    /// the face normal, if it vanishes, as in the ray caster).
+    #[inline(always)]
+    fn phong_point(
+        &self,
+        lam: [f64; 3],
+        c: &[&Vertex; 3],
+        face: DVec3,
+        side: usize,
+    ) -> ShadingPoint<f32> {
         let p = c[0].p * lam[0] + c[1].p * lam[1] + c[2].p * lam[2];
         let ns = (c[0].n * lam[0] + c[1].n * lam[1] + c[2].n * lam[2])
             .try_normalize()
-            .unwrap_or_else(|| face_normal(c.map(|v| v.p)));
-        let n = if tri.side == 1 { -ns } else { ns };
-        self.eval(p, n, self.r.mesh.materials[tri.t])
+            .unwrap_or(face);
+        let n = if side == 1 { -ns } else { ns };
+        self.shading_point(p, n)
     }
 
     /// The colours `flat` (the triangle's, first) or `gouraud` (its
@@ -202,14 +225,12 @@ impl Frame<'_> {
         rgb: &mut [f32],
         repairs: &mut Repairs,
     ) {
-        let (w, h) = (self.view.width as f64, self.view.height as f64);
-        let ny = 1.0 - 2.0 * (y as f64 + 0.5) / h;
-        let b = tri.clip.map(|c| c[1] - ny * c[2]);
+        let b = self.row_terms(y, tri);
         let col = colors.map(|c| c.map(f64::from));
         for (q, out) in rgb.chunks_mut(12).enumerate() {
             let x0 = x + 4 * q;
             // Lanes past the run compute a pixel nobody stores.
-            let nx = std::array::from_fn(|j| 2.0 * ((x0 + j) as f64 + 0.5) / w - 1.0);
+            let nx = std::array::from_fn(|j| self.ndc_x(x0 + j));
             let c = gouraud4(nx, b, &tri.clip, &col);
             for (j, p) in out.chunks_exact_mut(3).enumerate() {
                 if c[j].iter().all(|v| v.is_finite()) {
@@ -246,24 +267,49 @@ impl Frame<'_> {
     /// The lighting equation in f32 at `p` with unit normal `n`, the view
     /// vector toward the eye, no shadows, the fixed area-light samples.
     fn eval(&self, p: DVec3, n: DVec3, material: u32) -> [f32; 3] {
-        let r = self.r;
-        let cam = &r.scene.camera;
+        let c = (self.r.shade)(self.r, &self.shading_point(p, n), material);
+        [c.x, c.y, c.z]
+    }
+
+    /// The equation's point at `p` with unit normal `n`, seen from the eye.
+    #[inline(always)]
+    fn shading_point(&self, p: DVec3, n: DVec3) -> ShadingPoint<f32> {
+        let cam = &self.r.scene.camera;
         // Only a clipped triangle's centroid can sit on the eye; any
         // direction is then as good as another.
         let v = (cam.eye - p)
             .try_normalize()
             .unwrap_or((cam.eye - cam.look_at).normalize_or_zero());
-        let sp = ShadingPoint {
+        ShadingPoint {
             p: V3::from_dvec(p),
             n: V3::from_dvec(n),
             v: V3::from_dvec(v),
-        };
-        let c = (r.shade)(r, &sp, material);
-        [c.x, c.y, c.z]
+        }
     }
 }
 
-/// [`Frame::barycentrics`] at four pixels of a row (NDC x `nx`, the row's
+/// Perspective-correct barycentrics at a pixel centre of NDC x `nx` whose
+/// row gave `b` ([`Frame::row_terms`]), on the triangle of clip-space x, y,
+/// w `v`: the weights `l` with `sum l_k (x_k, y_k) = (x, y) sum l_k w_k`,
+/// i.e. the point of the triangle's plane on the pixel's ray.
+#[inline(always)]
+fn barycentrics(nx: f64, b: [f64; 3], v: &[[f64; 3]; 3]) -> [f64; 3] {
+    let a = v.map(|c| c[0] - nx * c[2]);
+    let l = [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ];
+    let sum = l[0] + l[1] + l[2];
+    if sum.is_normal() {
+        l.map(|x| x / sum)
+    } else {
+        // Only an edge-on triangle, which covers no pixel centre.
+        [1.0 / 3.0; 3]
+    }
+}
+
+/// [`barycentrics`] at four pixels of a row (NDC x `nx`, the row's
 /// `b`), lane by lane the same operations in the same order, and the blend
 /// of the vertex colours `col` with them in f64. Beyond f32's range a
 /// value rounds to infinity, which the film store saturates and counts;
@@ -364,21 +410,56 @@ fn fill_background(rgb: &mut [f32], alpha: &mut [f32], bg: &[f32; 3], width: usi
     alpha.fill(0.0);
 }
 
-/// `f(i, x, row, t, len)` for every run of `len` covered pixels of a row
-/// showing the same triangle `t` (its key's bits under `id_mask`), in
-/// image order, in a block of rows of `width` (`i` the run's first pixel's
-/// index in the block, `x` its column); each depth slot is left empty for
-/// the next frame.
-#[inline(always)]
-fn for_runs(
-    keys: &mut [u64],
+/// Every run of covered pixels of a row showing the same triangle, in
+/// image order, in a block of rows `width` wide whose depth keys are
+/// `keys`; each depth slot is left empty for the next frame as the runs
+/// go by. An iterator rather than a loop taking a closure: the closure
+/// of all three modes was too big to inline, and a call would leave the
+/// AVX2 code of [`super::avx2`].
+struct Runs<'k> {
+    keys: &'k mut [u64],
     width: usize,
     id_mask: u64,
-    mut f: impl FnMut(usize, usize, usize, usize, usize),
-) {
-    for (row, line) in keys.chunks_mut(width.max(1)).enumerate() {
-        let mut x = 0;
-        while x < line.len() {
+    /// The next slot to look at.
+    at: usize,
+}
+
+/// A run of [`Runs`].
+struct Run {
+    /// Its first pixel's index in the block.
+    i: usize,
+    /// Its first pixel's column.
+    x: usize,
+    /// Its row in the block.
+    row: usize,
+    /// The triangle (its key's bits under the mask).
+    t: usize,
+    /// Its length in pixels.
+    len: usize,
+}
+
+impl<'k> Runs<'k> {
+    fn new(keys: &'k mut [u64], width: usize, id_mask: u64) -> Self {
+        Runs {
+            keys,
+            width: width.max(1),
+            id_mask,
+            at: 0,
+        }
+    }
+}
+
+impl Iterator for Runs<'_> {
+    type Item = Run;
+
+    #[inline(always)]
+    fn next(&mut self) -> Option<Run> {
+        while self.at < self.keys.len() {
+            let (row, x) = (self.at / self.width, self.at % self.width);
+            let first = self.at - x;
+            let end = (first + self.width).min(self.keys.len());
+            let line = &mut self.keys[first..end];
+            let mut x = x;
             if line[x] == EMPTY {
                 // Eight empty slots at a time (an AND of eight, which
                 // vectorises), then one at a time.
@@ -390,18 +471,27 @@ fn for_runs(
                 while x < line.len() && line[x] == EMPTY {
                     x += 1;
                 }
+                self.at = row * self.width + x;
                 continue;
             }
             // EMPTY's triangle bits are all ones, which no triangle has, so
             // a run stops at an empty slot too.
-            let t = line[x] & id_mask;
+            let t = line[x] & self.id_mask;
             let start = x;
-            while x < line.len() && line[x] & id_mask == t {
+            while x < line.len() && line[x] & self.id_mask == t {
                 line[x] = EMPTY;
                 x += 1;
             }
-            f(row * width + start, start, row, t as usize, x - start);
+            self.at = row * self.width + x;
+            return Some(Run {
+                i: row * self.width + start,
+                x: start,
+                row,
+                t: t as usize,
+                len: x - start,
+            });
         }
+        None
     }
 }
 
