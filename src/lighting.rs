@@ -12,6 +12,8 @@
 //! `f32`. Visibility is a callback, so the ray caster traces shadow rays and
 //! the rasterizer answers 1.
 
+use std::array::from_fn;
+
 use crate::light::{Emitter, Incident, Light};
 use crate::real::{Lanes3, Real, V3};
 
@@ -339,20 +341,17 @@ pub(crate) fn shade_lanes<R: Real, K: Kernel, const N: usize>(
             let c = direct_lanes::<R, K, N>(pts, live, m, env.model, light, uv);
             // The scalar equation skips a zero contribution; adding it
             // changes no bit, as a sum that starts at +0 is never -0.
-            for j in 0..N {
-                sum.set(j, sum.get(j) + c.get(j));
-            }
+            sum = sum.add(&c);
         }
-        let count = R::of(count as f64);
-        for j in 0..N {
-            color.set(j, color.get(j) + sum.get(j) / count);
-        }
+        let count = [R::of(count as f64); N];
+        color = color.add(&sum.div(&count));
     }
     color
 }
 
 /// [`Light::incident_with`] and [`direct_with`] at `N` points for one
-/// light sample `uv`, lane by lane.
+/// light sample `uv`, lane by lane, in arrays of lanes so that it
+/// vectorises: each step the operations of the scalar one, in its order.
 #[inline(always)]
 fn direct_lanes<R: Real, K: Kernel, const N: usize>(
     pts: &PointLanes<R, N>,
@@ -362,47 +361,76 @@ fn direct_lanes<R: Real, K: Kernel, const N: usize>(
     light: &Light<R>,
     uv: [R; 2],
 ) -> Lanes3<R, N> {
-    let q = light.sample_point(uv);
-    let (mut dir, mut dist) = (Lanes3::<R, N>::default(), [R::zero(); N]);
-    let mut n_dot_l = [R::zero(); N];
-    for j in 0..N {
-        let (d, l) = light.toward_point(q, pts.p.get(j));
-        dir.set(j, d);
-        dist[j] = l;
-        n_dot_l[j] = pts.n.get(j).dot(d);
-    }
+    // Light::toward_point.
+    let (dir, dist) = match light.sample_point(uv) {
+        Some(q) => {
+            let (len, unit) = pts.p.from(q).length_and_unit_or_zero();
+            (unit, len)
+        }
+        None => {
+            // A directional light: the same direction and distance for all.
+            let (dir, dist) = light.toward_point(None, V3::zero());
+            (Lanes3::splat(dir), [dist; N])
+        }
+    };
+    let n_dot_l = pts.n.dot(&dir);
     let intensity = incident_lanes::<R, K, N>(light, &dir, &dist, live);
     let mut spec = [R::zero(); N];
     if K::SPECULAR && !m.ks.is_zero() {
-        let mut cosine = [None; N];
-        for j in 0..N {
-            let (n, v) = (pts.n.get(j), pts.v.get(j));
-            cosine[j] = specular_cosine(model, n, v, dir.get(j), n_dot_l[j]);
-        }
+        let (cosine, some) = specular_cosine_lanes(model, pts, &dir, &n_dot_l);
         for j in 0..live {
             // As the scalar equation: no power where it returns early.
-            if let (false, Some(c)) = (n_dot_l[j] <= R::zero(), cosine[j]) {
-                spec[j] = c.powf(m.shininess);
+            if !(n_dot_l[j] <= R::zero()) && some[j] {
+                spec[j] = cosine[j].powf(m.shininess);
             }
         }
     }
-    let mut out = Lanes3::default();
-    for j in 0..N {
-        let c = if K::SPECULAR {
-            reflected(m, n_dot_l[j], spec[j], intensity.get(j))
-        } else {
-            (m.kd * n_dot_l[j]).mul_elem(intensity.get(j))
-        };
-        out.set(
-            j,
-            if n_dot_l[j] <= R::zero() {
-                V3::zero()
+    // reflected, or kd N.L I without the specular term; zero where the
+    // scalar equation returns early.
+    let c = |kd: R, ks: R, i: &[R; N]| -> [R; N] {
+        from_fn(|j| {
+            let r = if K::SPECULAR {
+                kd * n_dot_l[j] + ks * spec[j]
             } else {
-                c
-            },
-        );
+                kd * n_dot_l[j]
+            };
+            if n_dot_l[j] <= R::zero() {
+                R::zero()
+            } else {
+                r * i[j]
+            }
+        })
+    };
+    Lanes3 {
+        x: c(m.kd.x, m.ks.x, &intensity.x),
+        y: c(m.kd.y, m.ks.y, &intensity.y),
+        z: c(m.kd.z, m.ks.z, &intensity.z),
     }
-    out
+}
+
+/// [`specular_cosine`] lane by lane: the cosines, and whether each lane
+/// has one.
+#[inline(always)]
+fn specular_cosine_lanes<R: Real, const N: usize>(
+    model: Model,
+    pts: &PointLanes<R, N>,
+    l: &Lanes3<R, N>,
+    n_dot_l: &[R; N],
+) -> ([R; N], [bool; N]) {
+    let (cosine, some) = match model {
+        Model::Blinn => {
+            let (len, h) = l.add(&pts.v).length_and_unit_or_zero();
+            let some = from_fn(|j| len[j] > R::zero() && len[j].is_finite());
+            (pts.n.dot(&h), some)
+        }
+        Model::Phong => {
+            let two = R::one() + R::one();
+            let s: [R; N] = from_fn(|j| two * n_dot_l[j]);
+            let r = pts.n.scale(&s).sub(l);
+            (r.dot(&pts.v), [true; N])
+        }
+    };
+    (from_fn(|j| cosine[j].max(R::zero()).min(R::one())), some)
 }
 
 /// [`Light::incident_toward`]'s intensity at `N` points, lane by lane
@@ -419,20 +447,20 @@ fn incident_lanes<R: Real, K: Kernel, const N: usize>(
     }
     let mut scale = [R::one(); N];
     if K::ATTENUATION {
-        for j in 0..N {
-            scale[j] = light.attenuation.factor(dist[j]);
-        }
+        scale = from_fn(|j| light.attenuation.factor(dist[j]));
     }
     if let (true, Some(cone)) = (K::SPOT, &light.cone) {
         for j in 0..live {
             scale[j] = scale[j] * cone.factor(dir.get(j));
         }
     }
-    let mut out = Lanes3::default();
-    for j in 0..N {
-        out.set(j, light.scaled(scale[j]));
+    let big = R::max_value();
+    let c = |c: R| from_fn(|j| (c * scale[j]).min(big));
+    Lanes3 {
+        x: c(light.color.x),
+        y: c(light.color.y),
+        z: c(light.color.z),
     }
-    out
 }
 
 #[cfg(test)]

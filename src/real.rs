@@ -3,6 +3,7 @@
 //! The reference ray caster evaluates in `f64`, the rasterizer in `f32`; both
 //! call the same generic code through [`Real`] and [`V3`].
 
+use std::array::from_fn;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
 /// A floating-point scalar: `f32` or `f64`.
@@ -206,6 +207,84 @@ impl<R: Real, const N: usize> Lanes3<R, N> {
     #[inline(always)]
     pub fn set(&mut self, j: usize, v: V3<R>) {
         (self.x[j], self.y[j], self.z[j]) = (v.x, v.y, v.z);
+    }
+}
+
+/// Lane-by-lane arithmetic: each lane the operations of [`V3`]'s, in
+/// their order, one array at a time.
+impl<R: Real, const N: usize> Lanes3<R, N> {
+    #[inline(always)]
+    fn zip(&self, o: &Self, f: impl Fn(R, R) -> R) -> Self {
+        Lanes3 {
+            x: from_fn(|j| f(self.x[j], o.x[j])),
+            y: from_fn(|j| f(self.y[j], o.y[j])),
+            z: from_fn(|j| f(self.z[j], o.z[j])),
+        }
+    }
+    /// `self + o`.
+    #[inline(always)]
+    pub fn add(&self, o: &Self) -> Self {
+        self.zip(o, |a, b| a + b)
+    }
+    /// `self - o`.
+    #[inline(always)]
+    pub fn sub(&self, o: &Self) -> Self {
+        self.zip(o, |a, b| a - b)
+    }
+    /// `q - self`.
+    #[inline(always)]
+    pub fn from(&self, q: V3<R>) -> Self {
+        Self::splat(q).sub(self)
+    }
+    /// `self * s`, lane `j` by `s[j]`.
+    #[inline(always)]
+    pub fn scale(&self, s: &[R; N]) -> Self {
+        self.zip(
+            &Lanes3 {
+                x: *s,
+                y: *s,
+                z: *s,
+            },
+            |a, b| a * b,
+        )
+    }
+    /// `self / s`, lane `j` by `s[j]`.
+    #[inline(always)]
+    pub fn div(&self, s: &[R; N]) -> Self {
+        self.zip(
+            &Lanes3 {
+                x: *s,
+                y: *s,
+                z: *s,
+            },
+            |a, b| a / b,
+        )
+    }
+    /// [`V3::dot`].
+    #[inline(always)]
+    pub fn dot(&self, o: &Self) -> [R; N] {
+        from_fn(|j| self.x[j] * o.x[j] + self.y[j] * o.y[j] + self.z[j] * o.z[j])
+    }
+    /// [`V3::length_and_unit`], the unit vector zero where there is none.
+    #[inline(always)]
+    pub fn length_and_unit_or_zero(&self) -> ([R; N], Self) {
+        let len: [R; N] = from_fn(|j| R::hypot3(self.x[j], self.y[j], self.z[j]));
+        let unit = self.div(&len);
+        let pick = |u: [R; N]| {
+            from_fn(|j| {
+                if len[j] > R::zero() && len[j].is_finite() {
+                    u[j]
+                } else {
+                    R::zero()
+                }
+            })
+        };
+        let unit = Lanes3 {
+            x: pick(unit.x),
+            y: pick(unit.y),
+            z: pick(unit.z),
+        };
+        (len, unit)
     }
 }
 

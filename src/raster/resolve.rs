@@ -11,16 +11,16 @@
 //! in a frame computes it ([`Lit`]); pixels are shaded in image order, each
 //! band writing its own rows of the film.
 
+use std::array::from_fn;
 use std::sync::atomic::{AtomicU32, AtomicU8, Ordering};
 
 use glam::DVec3;
 
 use super::coverage::{Viewport, EMPTY, FRONT};
-use super::mesh::Vertex;
 use super::{Mode, Rasterizer, LANES};
 use crate::film::Repairs;
 use crate::lighting::{PointLanes, ShadingPoint};
-use crate::real::V3;
+use crate::real::{Lanes3, V3};
 
 /// One frame's shading.
 pub(crate) struct Frame<'a> {
@@ -134,27 +134,43 @@ impl Frame<'_> {
     }
 
     /// Phong pixels: a run of pixels of `tri` (row `y`, from column `x`;
-    /// `rgb` is theirs), [`LANES`] at a time: each lane's position and
-    /// normal interpolated ([`Frame::phong_point`]), then the equation in
-    /// lanes, whose lanes have the bits one evaluation would give. Lanes
-    /// past the run compute a pixel nobody stores.
+    /// `rgb` is theirs), [`LANES`] at a time: interpolated position and raw
+    /// normal, the normal normalised (the face normal if it vanishes, as in
+    /// the ray caster) and the view vector, in arrays of lanes, then the
+    /// equation in lanes. Each lane has the bits one pixel alone would
+    /// have; lanes past the run compute a pixel nobody stores.
     #[inline(always)]
     fn phong_run(&self, tri: &Tri, x: usize, y: u32, rgb: &mut [f32], repairs: &mut Repairs) {
         let b = self.row_terms(y, tri);
         let c = tri.verts.map(|i| &self.r.mesh.vertices[i as usize]);
-        // What a normal that vanishes falls back to.
         let face = face_normal(c.map(|v| v.p));
         let material = self.r.mesh.materials[tri.t];
+        let cam = &self.r.scene.camera;
+        let (eye, toward_eye) = (cam.eye, self.toward_eye());
         for (q, out) in rgb.chunks_mut(3 * LANES).enumerate() {
             let x0 = x + LANES * q;
-            let mut pts = PointLanes::default();
-            for j in 0..LANES {
-                let lam = barycentrics(self.ndc_x(x0 + j), b, &tri.clip);
-                let sp = self.phong_point(lam, &c, face, tri.side);
-                pts.p.set(j, sp.p);
-                pts.n.set(j, sp.n);
-                pts.v.set(j, sp.v);
+            let lam = barycentrics(from_fn(|j| self.ndc_x(x0 + j)), b, &tri.clip);
+            let p = blend(c.map(|v| v.p), &lam);
+            let mut n = normalize_or(&blend(c.map(|v| v.n), &lam), face);
+            if tri.side == 1 {
+                // The normal flipped after normalising, as for one pixel
+                // (a negation, exact in f32 as in f64).
+                n = Lanes3 {
+                    x: n.x.map(|c| -c),
+                    y: n.y.map(|c| -c),
+                    z: n.z.map(|c| -c),
+                };
             }
+            let to_eye = from_fn(|i| from_fn(|j| eye[i] - p[i][j]));
+            let pts = PointLanes {
+                p: Lanes3 {
+                    x: p[0].map(|c| c as f32),
+                    y: p[1].map(|c| c as f32),
+                    z: p[2].map(|c| c as f32),
+                },
+                n,
+                v: normalize_or(&to_eye, toward_eye),
+            };
             let col = (self.r.shade_lanes)(self.r, &pts, out.len() / 3, material);
             for (j, p) in out.chunks_exact_mut(3).enumerate() {
                 let v = col.get(j);
@@ -162,26 +178,6 @@ impl Frame<'_> {
                 p.copy_from_slice(&repairs.store_rgb([v.x, v.y, v.z].map(f64::from), at));
             }
         }
-    }
-
-    /// The shading point of a Phong pixel with perspective-correct
-    /// barycentrics `lam` on the triangle of vertices `c` lit on `side`:
-    /// interpolated position and raw normal, the normal normalised (`face`,
-    /// the face normal, if it vanishes, as in the ray caster).
-    #[inline(always)]
-    fn phong_point(
-        &self,
-        lam: [f64; 3],
-        c: &[&Vertex; 3],
-        face: DVec3,
-        side: usize,
-    ) -> ShadingPoint<f32> {
-        let p = c[0].p * lam[0] + c[1].p * lam[1] + c[2].p * lam[2];
-        let ns = (c[0].n * lam[0] + c[1].n * lam[1] + c[2].n * lam[2])
-            .try_normalize()
-            .unwrap_or(face);
-        let n = if side == 1 { -ns } else { ns };
-        self.shading_point(p, n)
     }
 
     /// The colours `flat` (the triangle's, first) or `gouraud` (its
@@ -230,8 +226,8 @@ impl Frame<'_> {
         for (q, out) in rgb.chunks_mut(12).enumerate() {
             let x0 = x + 4 * q;
             // Lanes past the run compute a pixel nobody stores.
-            let nx = std::array::from_fn(|j| self.ndc_x(x0 + j));
-            let c = gouraud4(nx, b, &tri.clip, &col);
+            let nx = from_fn(|j| self.ndc_x(x0 + j));
+            let c = gouraud4(barycentrics(nx, b, &tri.clip), &col);
             for (j, p) in out.chunks_exact_mut(3).enumerate() {
                 if c[j].iter().all(|v| v.is_finite()) {
                     p.copy_from_slice(&c[j]);
@@ -271,15 +267,19 @@ impl Frame<'_> {
         [c.x, c.y, c.z]
     }
 
-    /// The equation's point at `p` with unit normal `n`, seen from the eye.
-    #[inline(always)]
-    fn shading_point(&self, p: DVec3, n: DVec3) -> ShadingPoint<f32> {
+    /// The view vector where a point sits on the eye, which has none: any
+    /// direction is then as good as another. (Only a clipped triangle's
+    /// centroid, or a Phong pixel's point extrapolated past a run, can.)
+    fn toward_eye(&self) -> DVec3 {
         let cam = &self.r.scene.camera;
-        // Only a clipped triangle's centroid can sit on the eye; any
-        // direction is then as good as another.
-        let v = (cam.eye - p)
+        (cam.eye - cam.look_at).normalize_or_zero()
+    }
+
+    /// The equation's point at `p` with unit normal `n`, seen from the eye.
+    fn shading_point(&self, p: DVec3, n: DVec3) -> ShadingPoint<f32> {
+        let v = (self.r.scene.camera.eye - p)
             .try_normalize()
-            .unwrap_or((cam.eye - cam.look_at).normalize_or_zero());
+            .unwrap_or(self.toward_eye());
         ShadingPoint {
             p: V3::from_dvec(p),
             n: V3::from_dvec(n),
@@ -288,51 +288,39 @@ impl Frame<'_> {
     }
 }
 
-/// Perspective-correct barycentrics at a pixel centre of NDC x `nx` whose
-/// row gave `b` ([`Frame::row_terms`]), on the triangle of clip-space x, y,
-/// w `v`: the weights `l` with `sum l_k (x_k, y_k) = (x, y) sum l_k w_k`,
-/// i.e. the point of the triangle's plane on the pixel's ray.
+/// Perspective-correct barycentrics at `N` pixel centres of a row, of NDC
+/// x `nx`, whose row gave `b` ([`Frame::row_terms`]), on the triangle of
+/// clip-space x, y, w `v`: by vertex, by lane, the weights `l` with
+/// `sum l_k (x_k, y_k) = (x, y) sum l_k w_k`, i.e. the point of the
+/// triangle's plane on the pixel's ray. In arrays of lanes, so that it
+/// vectorises; each lane computes what one pixel alone would.
 #[inline(always)]
-fn barycentrics(nx: f64, b: [f64; 3], v: &[[f64; 3]; 3]) -> [f64; 3] {
-    let a = v.map(|c| c[0] - nx * c[2]);
-    let l = [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ];
-    let sum = l[0] + l[1] + l[2];
-    if sum.is_normal() {
-        l.map(|x| x / sum)
-    } else {
-        // Only an edge-on triangle, which covers no pixel centre.
-        [1.0 / 3.0; 3]
-    }
-}
-
-/// [`barycentrics`] at four pixels of a row (NDC x `nx`, the row's
-/// `b`), lane by lane the same operations in the same order, and the blend
-/// of the vertex colours `col` with them in f64. Beyond f32's range a
-/// value rounds to infinity, which the film store saturates and counts;
-/// NaN passes through to be counted.
-#[inline(always)]
-fn gouraud4(nx: [f64; 4], b: [f64; 3], v: &[[f64; 3]; 3], col: &[[f64; 3]; 3]) -> [[f32; 3]; 4] {
-    use std::array::from_fn;
-    let a: [[f64; 4]; 3] = from_fn(|k| from_fn(|j| v[k][0] - nx[j] * v[k][2]));
-    let l: [[f64; 4]; 3] = [
+fn barycentrics<const N: usize>(nx: [f64; N], b: [f64; 3], v: &[[f64; 3]; 3]) -> [[f64; N]; 3] {
+    let a: [[f64; N]; 3] = from_fn(|k| from_fn(|j| v[k][0] - nx[j] * v[k][2]));
+    let l: [[f64; N]; 3] = [
         from_fn(|j| a[1][j] * b[2] - a[2][j] * b[1]),
         from_fn(|j| a[2][j] * b[0] - a[0][j] * b[2]),
         from_fn(|j| a[0][j] * b[1] - a[1][j] * b[0]),
     ];
-    let sum: [f64; 4] = from_fn(|j| l[0][j] + l[1][j] + l[2][j]);
-    let lam: [[f64; 4]; 3] = from_fn(|k| {
+    let sum: [f64; N] = from_fn(|j| l[0][j] + l[1][j] + l[2][j]);
+    from_fn(|k| {
         from_fn(|j| {
             if sum[j].is_normal() {
                 l[k][j] / sum[j]
             } else {
+                // Only an edge-on triangle, which covers no pixel centre.
                 1.0 / 3.0
             }
         })
-    });
+    })
+}
+
+/// The blend of the vertex colours `col` with the barycentrics `lam` of
+/// four pixels ([`barycentrics`]), in f64. Beyond f32's range a value
+/// rounds to infinity, which the film store saturates and counts; NaN
+/// passes through to be counted.
+#[inline(always)]
+fn gouraud4(lam: [[f64; 4]; 3], col: &[[f64; 3]; 3]) -> [[f32; 3]; 4] {
     from_fn(|j| {
         from_fn(|i| {
             let mut c = 0.0f64;
@@ -342,6 +330,28 @@ fn gouraud4(nx: [f64; 4], b: [f64; 3], v: &[[f64; 3]; 3], col: &[[f64; 3]; 3]) -
             c as f32
         })
     })
+}
+
+/// `sum_k lam_k a_k` per component and lane: glam's `a0 * l0 + a1 * l1 +
+/// a2 * l2`, lane by lane.
+#[inline(always)]
+fn blend<const N: usize>(a: [DVec3; 3], lam: &[[f64; N]; 3]) -> [[f64; N]; 3] {
+    from_fn(|i| from_fn(|j| a[0][i] * lam[0][j] + a[1][i] * lam[1][j] + a[2][i] * lam[2][j]))
+}
+
+/// glam's `try_normalize().unwrap_or(fallback)` lane by lane, of the
+/// vectors `d` (by component, by lane), converted to f32.
+#[inline(always)]
+fn normalize_or<const N: usize>(d: &[[f64; N]; 3], fallback: DVec3) -> Lanes3<f32, N> {
+    let dot: [f64; N] = from_fn(|j| d[0][j] * d[0][j] + d[1][j] * d[1][j] + d[2][j] * d[2][j]);
+    let rcp: [f64; N] = from_fn(|j| 1.0 / dot[j].sqrt());
+    let ok: [bool; N] = from_fn(|j| rcp[j].is_finite() && rcp[j] > 0.0);
+    let c = |i: usize| from_fn(|j| if ok[j] { d[i][j] * rcp[j] } else { fallback[i] } as f32);
+    Lanes3 {
+        x: c(0),
+        y: c(1),
+        z: c(2),
+    }
 }
 
 /// Lighting computed at most once per frame per entry (a triangle, or a
