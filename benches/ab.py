@@ -10,8 +10,8 @@ machine falls on both, and each figure is the median over the rounds.
 `raster` compares the median frame time (`raster --repeat FRAMES
 --json`'s frame_ms), `render` the render time (`render --json`'s
 render_s). With --callgrind it counts instructions instead, once each
-(valgrind; one thread; `raster`: three frames of Rasterizer::draw_into,
-`render`: the whole process): reproducible however busy the machine.
+(valgrind; one thread; `raster`: per frame, the difference of 7 frames
+and 2 over 5, `render`: the whole process): reproducible however busy the machine.
 docs/benchmarks.md gives the figures this printed and the commands.
 """
 
@@ -37,15 +37,20 @@ def timed(binary, a, out):
     return j["frame_ms"] if a.what == "raster" else j["render_s"]
 
 
+def collected(binary, a, frames, out):
+    a1 = argparse.Namespace(**{**vars(a), "threads": 1, "frames": frames})
+    vg = ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null"]
+    o = subprocess.run(vg + command(binary, a1, out), capture_output=True, text=True, check=True)
+    return int(re.search(r"Collected : (\d+)", o.stderr).group(1))
+
+
 def instructions(binary, a, out):
-    a1 = argparse.Namespace(**{**vars(a), "threads": 1, "frames": 3})
-    with tempfile.NamedTemporaryFile() as cg:
-        vg = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={cg.name}"]
-        if a.what == "raster":
-            vg.append("--toggle-collect=*Rasterizer*draw_into*")
-        o = subprocess.run(vg + command(binary, a1, out), capture_output=True, text=True, check=True)
-    m = re.search(r"Collected : (\d+)", o.stderr)
-    return int(m.group(1))
+    if a.what == "render":
+        return collected(binary, a, 1, out)
+    # A frame's own: the difference of 7 frames and 2, over 5 (loading the
+    # scene and writing the image cancel out; the frames run on rayon's
+    # threads, which valgrind's per-function toggles would not follow).
+    return (collected(binary, a, 7, out) - collected(binary, a, 2, out)) // 5
 
 
 def main():

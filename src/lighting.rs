@@ -380,9 +380,10 @@ fn direct_lanes<R: Real, K: Kernel, const N: usize>(
         let (cosine, some) = specular_cosine_lanes(model, pts, &dir, &n_dot_l);
         for j in 0..live {
             // As the scalar equation: no power where it returns early.
-            if !(n_dot_l[j] <= R::zero()) && some[j] {
-                spec[j] = cosine[j].powf(m.shininess);
+            if n_dot_l[j] <= R::zero() || !some[j] {
+                continue;
             }
+            spec[j] = cosine[j].powf(m.shininess);
         }
     }
     // reflected, or kd N.L I without the specular term; zero where the
@@ -450,8 +451,8 @@ fn incident_lanes<R: Real, K: Kernel, const N: usize>(
         scale = from_fn(|j| light.attenuation.factor(dist[j]));
     }
     if let (true, Some(cone)) = (K::SPOT, &light.cone) {
-        for j in 0..live {
-            scale[j] = scale[j] * cone.factor(dir.get(j));
+        for (j, s) in scale.iter_mut().enumerate().take(live) {
+            *s = *s * cone.factor(dir.get(j));
         }
     }
     let big = R::max_value();
