@@ -8,8 +8,6 @@ use crate::bvhbench::Lcg;
 use crate::light::{Attenuation, Cone};
 use crate::real::v3;
 
-const N: usize = 4;
-
 struct Gen(Lcg);
 
 impl Gen {
@@ -76,7 +74,7 @@ impl Gen {
 
 /// Lane `j` of `shade_lanes` against `shade_with` at point `j`, for
 /// `cases` random scenes.
-fn lanes_match_scalar<R: Real, K: Kernel>(cases: u32) {
+fn lanes_match_scalar<R: Real, K: Kernel, const N: usize>(cases: u32) {
     let mut g = Gen(Lcg(7));
     for case in 0..cases {
         let lights: Vec<Light<R>> = (0..1 + case % 3)
@@ -102,7 +100,7 @@ fn lanes_match_scalar<R: Real, K: Kernel>(cases: u32) {
             pts.v.set(j, g.unit());
         }
         let uv = |l: usize, s: u32| [R::of((l as f64 + 0.25) / 4.0), R::of(s as f64 / 3.0)];
-        let live = if case % 5 == 0 { 2 } else { N };
+        let live = if case % 5 == 0 { N.min(2) } else { N };
         let lanes = shade_lanes::<R, K, N>(&pts, live, &m, &env, uv);
         for j in 0..live {
             let sp = ShadingPoint {
@@ -131,14 +129,15 @@ fn lanes_match_scalar<R: Real, K: Kernel>(cases: u32) {
 
 #[test]
 fn lanes_give_the_scalar_bits_in_f32() {
-    lanes_match_scalar::<f32, General>(3000);
-    lanes_match_scalar::<f32, Terms<true, false, true, false, false>>(500);
-    lanes_match_scalar::<f32, Terms<false, false, false, false, false>>(500);
+    lanes_match_scalar::<f32, General, 4>(3000);
+    lanes_match_scalar::<f32, General, 1>(1000);
+    lanes_match_scalar::<f32, Terms<true, false, true, false, false>, 4>(500);
+    lanes_match_scalar::<f32, Terms<false, false, false, false, false>, 4>(500);
 }
 
 #[test]
 fn lanes_give_the_scalar_bits_in_f64() {
-    lanes_match_scalar::<f64, General>(3000);
+    lanes_match_scalar::<f64, General, 4>(3000);
 }
 
 /// A test that could not fail would prove nothing: the scenes above do

@@ -43,9 +43,7 @@ use crate::cancel::Cancel;
 use crate::film::{Film, Repairs};
 use crate::geometry::Geometry;
 use crate::light::Light;
-use crate::lighting::{
-    shade_lanes, shade_with, Environment, Kernel, Material, PointLanes, ShadingPoint,
-};
+use crate::lighting::{shade_lanes, Environment, Kernel, Material, PointLanes};
 use crate::plan::{KernelJob, Plan};
 use crate::real::{Lanes3, V3};
 use crate::sampling::{hash4, stratified, unit2};
@@ -142,51 +140,32 @@ pub struct Rasterizer<'a> {
     scratch: Mutex<Scratch>,
     /// What the scene needs (shadows never: the rasterizer has none).
     plan: Plan,
-    /// The lighting kernel the plan picked, chosen once, not per pixel.
-    shade: ShadeFn,
-    /// The same kernel at `LANES` points at once.
-    shade_lanes: ShadeLanesFn,
-}
-
-/// One evaluation of the lighting equation in f32 with a chosen kernel.
-type ShadeFn = for<'r, 's> fn(&'r Rasterizer<'s>, &ShadingPoint<f32>, u32) -> V3<f32>;
-
-/// `lighting::shade_with` for kernel `K`, visibility 1, the fixed area-light
-/// samples.
-fn shade_kernel<K: Kernel>(r: &Rasterizer, sp: &ShadingPoint<f32>, material: u32) -> V3<f32> {
-    let env = Environment {
-        lights: &r.lights,
-        ambient: r.ambient,
-        model: r.scene.render.model,
-    };
-    shade_with::<f32, K>(
-        sp,
-        &r.materials[material as usize],
-        &env,
-        |li, s| Some(r.light_uv[li][s as usize]),
-        |_, _| None,
-        |_, _, _| 1.0,
-    )
+    /// The lighting kernel the plan picked, chosen once, not per pixel:
+    /// at one point (flat, Gouraud, and Phong pixels left over)...
+    shade: ShadeFn<1>,
+    /// ... and at `LANES` points at once (Phong pixels).
+    shade_lanes: ShadeFn<LANES>,
 }
 
 /// Pixels `phong` shades at once: four f64 lanes of AVX2 for the
 /// interpolation, four f32 lanes for the equation.
 pub(crate) const LANES: usize = 4;
 
-/// [`lighting::shade_lanes`](crate::lighting) at `LANES` points of one
-/// material with a chosen kernel, the first `live` of them wanted.
-type ShadeLanesFn =
-    for<'r, 's> fn(&'r Rasterizer<'s>, &PointLanes<f32, LANES>, usize, u32) -> Lanes3<f32, LANES>;
+/// The lighting equation in f32 with a chosen kernel at `N` points of one
+/// material, the first `live` of them wanted: `lighting::shade_lanes`,
+/// visibility 1, the fixed area-light samples. For `N = 1`, what
+/// `lighting::shade_with` gives.
+type ShadeFn<const N: usize> =
+    for<'r, 's> fn(&'r Rasterizer<'s>, &PointLanes<f32, N>, usize, u32) -> Lanes3<f32, N>;
 
-/// `lighting::shade_lanes` for kernel `K` (what [`shade_kernel`] gives,
-/// lane by lane), compiled for AVX2 where the CPU has it.
-fn shade_lanes_kernel<K: Kernel>(
+/// [`ShadeFn`] for kernel `K`, compiled for AVX2 where the CPU has it.
+fn shade_kernel<K: Kernel, const N: usize>(
     r: &Rasterizer,
-    pts: &PointLanes<f32, LANES>,
+    pts: &PointLanes<f32, N>,
     live: usize,
     material: u32,
-) -> Lanes3<f32, LANES> {
-    avx2::run(LaneShading::<K> {
+) -> Lanes3<f32, N> {
+    avx2::run(LaneShading::<K, N> {
         r,
         pts,
         live,
@@ -195,17 +174,17 @@ fn shade_lanes_kernel<K: Kernel>(
     })
 }
 
-/// One call of [`shade_lanes_kernel`].
-struct LaneShading<'a, 'b, K> {
+/// One call of [`shade_kernel`].
+struct LaneShading<'a, 'b, K, const N: usize> {
     r: &'a Rasterizer<'b>,
-    pts: &'a PointLanes<f32, LANES>,
+    pts: &'a PointLanes<f32, N>,
     live: usize,
     material: u32,
     kernel: std::marker::PhantomData<K>,
 }
 
-impl<K: Kernel> avx2::Task for LaneShading<'_, '_, K> {
-    type Out = Lanes3<f32, LANES>;
+impl<K: Kernel, const N: usize> avx2::Task for LaneShading<'_, '_, K, N> {
+    type Out = Lanes3<f32, N>;
     #[inline(always)]
     fn run(self) -> Self::Out {
         let r = self.r;
@@ -214,7 +193,7 @@ impl<K: Kernel> avx2::Task for LaneShading<'_, '_, K> {
             ambient: r.ambient,
             model: r.scene.render.model,
         };
-        shade_lanes::<f32, K, LANES>(
+        shade_lanes::<f32, K, N>(
             self.pts,
             self.live,
             &r.materials[self.material as usize],
@@ -224,13 +203,13 @@ impl<K: Kernel> avx2::Task for LaneShading<'_, '_, K> {
     }
 }
 
-/// Picks [`shade_kernel`] and [`shade_lanes_kernel`] for a plan's kernel.
+/// Picks [`shade_kernel`] for a plan's kernel, at one point and in lanes.
 struct PickShade;
 
 impl KernelJob for PickShade {
-    type Output = (ShadeFn, ShadeLanesFn);
+    type Output = (ShadeFn<1>, ShadeFn<LANES>);
     fn run<K: Kernel>(self) -> Self::Output {
-        (shade_kernel::<K>, shade_lanes_kernel::<K>)
+        (shade_kernel::<K, 1>, shade_kernel::<K, LANES>)
     }
 }
 

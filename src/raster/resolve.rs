@@ -17,6 +17,7 @@ use std::sync::atomic::{AtomicU32, AtomicU8, Ordering};
 use glam::DVec3;
 
 use super::coverage::{Viewport, EMPTY, FRONT};
+use super::mesh::Vertex;
 use super::{Mode, Rasterizer, LANES};
 use crate::film::Repairs;
 use crate::lighting::{PointLanes, ShadingPoint};
@@ -134,46 +135,67 @@ impl Frame<'_> {
     }
 
     /// Phong pixels: a run of pixels of `tri` (row `y`, from column `x`;
-    /// `rgb` is theirs), [`LANES`] at a time: interpolated position and raw
-    /// normal, the normal normalised (the face normal if it vanishes, as in
-    /// the ray caster) and the view vector, in arrays of lanes, then the
-    /// equation in lanes. Each lane has the bits one pixel alone would
-    /// have; lanes past the run compute a pixel nobody stores.
+    /// `rgb` is theirs), [`LANES`] at a time, the pixels left over one at
+    /// a time ([`Frame::phong_lanes`]).
     #[inline(always)]
     fn phong_run(&self, tri: &Tri, x: usize, y: u32, rgb: &mut [f32], repairs: &mut Repairs) {
-        let b = self.row_terms(y, tri);
-        let c = tri.verts.map(|i| &self.r.mesh.vertices[i as usize]);
-        let face = face_normal(c.map(|v| v.p));
-        let material = self.r.mesh.materials[tri.t];
-        let cam = &self.r.scene.camera;
-        let (eye, toward_eye) = (cam.eye, self.toward_eye());
-        for (q, out) in rgb.chunks_mut(3 * LANES).enumerate() {
+        let run = PhongRun::new(self, tri, y);
+        let whole = rgb.len() / (3 * LANES) * (3 * LANES);
+        let (lanes, rest) = rgb.split_at_mut(whole);
+        for (q, out) in lanes.chunks_exact_mut(3 * LANES).enumerate() {
             let x0 = x + LANES * q;
-            let lam = barycentrics(from_fn(|j| self.ndc_x(x0 + j)), b, &tri.clip);
-            let p = blend(c.map(|v| v.p), &lam);
-            let mut n = normalize_or(&blend(c.map(|v| v.n), &lam), face);
-            if tri.side == 1 {
-                // The normal flipped after normalising, as for one pixel
-                // (a negation, exact in f32 as in f64).
-                n = Lanes3 {
-                    x: n.x.map(|c| -c),
-                    y: n.y.map(|c| -c),
-                    z: n.z.map(|c| -c),
-                };
-            }
-            let to_eye = from_fn(|i| from_fn(|j| eye[i] - p[i][j]));
-            let pts = PointLanes {
-                p: Lanes3 {
-                    x: p[0].map(|c| c as f32),
-                    y: p[1].map(|c| c as f32),
-                    z: p[2].map(|c| c as f32),
-                },
-                n,
-                v: normalize_or(&to_eye, toward_eye),
+            self.phong_lanes::<LANES>(&run, x0, y, out, self.r.shade_lanes, repairs);
+        }
+        for (q, out) in rest.chunks_exact_mut(3).enumerate() {
+            let x0 = x + whole / 3 + q;
+            self.phong_lanes::<1>(&run, x0, y, out, self.r.shade, repairs);
+        }
+    }
+
+    /// `N` Phong pixels of a run from column `x0` (`out` is theirs):
+    /// interpolated position and raw normal, the normal normalised (the
+    /// face normal if it vanishes, as in the ray caster) and the view
+    /// vector, in arrays of lanes, then the equation in lanes with `shade`.
+    /// Each lane has the bits one pixel alone would have.
+    #[inline(always)]
+    fn phong_lanes<const N: usize>(
+        &self,
+        run: &PhongRun,
+        x0: usize,
+        y: u32,
+        out: &mut [f32],
+        shade: super::ShadeFn<N>,
+        repairs: &mut Repairs,
+    ) {
+        let lam = barycentrics(from_fn(|j| self.ndc_x(x0 + j)), run.b, &run.tri.clip);
+        let p = blend(run.c.map(|v| v.p), &lam);
+        let mut n = normalize_or(&blend(run.c.map(|v| v.n), &lam), run.face);
+        if run.tri.side == 1 {
+            // The normal flipped after normalising, as for one pixel
+            // (a negation, exact in f32 as in f64).
+            n = Lanes3 {
+                x: n.x.map(|c| -c),
+                y: n.y.map(|c| -c),
+                z: n.z.map(|c| -c),
             };
-            let col = (self.r.shade_lanes)(self.r, &pts, out.len() / 3, material);
-            for (j, p) in out.chunks_exact_mut(3).enumerate() {
-                let v = col.get(j);
+        }
+        let to_eye = from_fn(|i| from_fn(|j| run.eye[i] - p[i][j]));
+        let pts = PointLanes {
+            p: Lanes3 {
+                x: p[0].map(|c| c as f32),
+                y: p[1].map(|c| c as f32),
+                z: p[2].map(|c| c as f32),
+            },
+            n,
+            v: normalize_or(&to_eye, run.toward_eye),
+        };
+        let col = shade(self.r, &pts, out.len() / 3, run.material);
+        for (j, p) in out.chunks_exact_mut(3).enumerate() {
+            let v = col.get(j);
+            if v.is_finite() {
+                // What the film store gives a finite f32: itself.
+                p.copy_from_slice(&[v.x, v.y, v.z]);
+            } else {
                 let at = ((x0 + j) as u32, y);
                 p.copy_from_slice(&repairs.store_rgb([v.x, v.y, v.z].map(f64::from), at));
             }
@@ -263,7 +285,13 @@ impl Frame<'_> {
     /// The lighting equation in f32 at `p` with unit normal `n`, the view
     /// vector toward the eye, no shadows, the fixed area-light samples.
     fn eval(&self, p: DVec3, n: DVec3, material: u32) -> [f32; 3] {
-        let c = (self.r.shade)(self.r, &self.shading_point(p, n), material);
+        let sp = self.shading_point(p, n);
+        let pts = PointLanes {
+            p: Lanes3::splat(sp.p),
+            n: Lanes3::splat(sp.n),
+            v: Lanes3::splat(sp.v),
+        };
+        let c = (self.r.shade)(self.r, &pts, 1, material).get(0);
         [c.x, c.y, c.z]
     }
 
@@ -515,6 +543,37 @@ struct Tri {
     verts: [u32; 3],
     /// [`Frame::side`].
     side: usize,
+}
+
+/// What a run of Phong pixels shares.
+struct PhongRun<'a> {
+    tri: &'a Tri,
+    /// The row's terms of the barycentrics ([`Frame::row_terms`]).
+    b: [f64; 3],
+    /// The triangle's vertices.
+    c: [&'a Vertex; 3],
+    /// Its face normal, for a normal that vanishes.
+    face: DVec3,
+    material: u32,
+    eye: DVec3,
+    /// [`Frame::toward_eye`].
+    toward_eye: DVec3,
+}
+
+impl<'a> PhongRun<'a> {
+    #[inline(always)]
+    fn new(f: &'a Frame, tri: &'a Tri, y: u32) -> Self {
+        let c = tri.verts.map(|i| &f.r.mesh.vertices[i as usize]);
+        PhongRun {
+            tri,
+            b: f.row_terms(y, tri),
+            c,
+            face: face_normal(c.map(|v| v.p)),
+            material: f.r.mesh.materials[tri.t],
+            eye: f.r.scene.camera.eye,
+            toward_eye: f.toward_eye(),
+        }
+    }
 }
 
 /// The last [`Tri`] loaded (`t == usize::MAX`: none yet).
