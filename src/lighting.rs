@@ -11,6 +11,10 @@
 //! Generic over [`Real`]: the ray caster calls it in `f64`, the rasterizer in
 //! `f32`. Visibility is a callback, so the ray caster traces shadow rays and
 //! the rasterizer answers 1.
+//!
+//! `shade_lanes` is the same equation at several points at once, step by
+//! step in arrays of lanes so that it vectorises: the rasterizer's, with the
+//! bits of `shade_with` in every lane (`lighting/tests.rs`).
 
 use std::array::from_fn;
 

@@ -1,8 +1,8 @@
-//! The band tasks compiled for AVX2 where the CPU has it: their loops,
-//! always inlined, inline into [`on_avx2`] and run on four f64 lanes
-//! instead of baseline x86-64's two. The same bits either way: the same
-//! operations, and Rust fuses no multiply and add it is not told to
-//! (only AVX2 is enabled, not FMA).
+//! The band tasks, and the lighting equation in lanes, compiled for AVX2
+//! where the CPU has it: their loops, always inlined, inline into
+//! [`on_avx2`] and run on four f64 lanes instead of baseline x86-64's two.
+//! The same bits either way: the same operations, and Rust fuses no
+//! multiply and add it is not told to (only AVX2 is enabled, not FMA).
 
 /// Work to run on the widest lanes there are.
 pub(super) trait Task {

@@ -297,7 +297,7 @@ impl Frame<'_> {
 
     /// The view vector where a point sits on the eye, which has none: any
     /// direction is then as good as another. (Only a clipped triangle's
-    /// centroid, or a Phong pixel's point extrapolated past a run, can.)
+    /// centroid can.)
     fn toward_eye(&self) -> DVec3 {
         let cam = &self.r.scene.camera;
         (cam.eye - cam.look_at).normalize_or_zero()
