@@ -519,7 +519,10 @@ impl<'a> RayCaster<'a> {
                 if self.cancel.is_cancelled() {
                     return;
                 }
-                let query = |l: usize| {
+                // Each lane's direction and distance to the sample, where
+                // its point faces it; a shadow ray only for packets of two
+                // or more (a lone lane's is traced with its pixel).
+                let mut row: [Option<Traced>; PACKET] = std::array::from_fn(|l| {
                     let surf = surfaces.get(l)?.as_ref()?;
                     let uv = if area {
                         light_uv(pixels[l], ps, li, ls, light.samples)
@@ -527,11 +530,7 @@ impl<'a> RayCaster<'a> {
                         [0.0; 2]
                     };
                     let (dir, dist) = self.toward_light(surf, li, uv)?;
-                    Some((dir, dist, self.shadow_query(surf, dir, dist)))
-                };
-                let found: [Option<(DVec3, f64, ShadowQuery)>; PACKET] = std::array::from_fn(query);
-                let mut row = found.map(|f| {
-                    f.map(|(dir, dist, _)| Traced {
+                    Some(Traced {
                         dir,
                         dist,
                         visible: None,
@@ -539,18 +538,20 @@ impl<'a> RayCaster<'a> {
                 });
                 let mut lanes = [0; PACKET];
                 let mut n = 0;
-                for (l, q) in found.iter().enumerate() {
-                    if q.is_some() {
+                for (l, t) in row.iter().enumerate() {
+                    if t.is_some() {
                         lanes[n] = l;
                         n += 1;
                     }
                 }
                 if n >= 2 {
-                    let queries: [ShadowQuery; PACKET] = std::array::from_fn(|k| {
-                        found[lanes[k.min(n - 1)]]
-                            .expect("`lanes` holds lanes with a query")
-                            .2
-                    });
+                    let query = |l: usize| {
+                        let (surf, t) = (surfaces[l].as_ref(), row[l].as_ref());
+                        let (surf, t) = surf.zip(t).expect("`lanes` holds lanes with a sample");
+                        self.shadow_query(surf, t.dir, t.dist)
+                    };
+                    let queries: [ShadowQuery; PACKET] =
+                        std::array::from_fn(|k| query(lanes[k.min(n - 1)]));
                     let occluded = self.accel.occluded_packet(self.geometry, &queries[..n]);
                     for (k, &l) in lanes[..n].iter().enumerate() {
                         if let Some(t) = &mut row[l] {
