@@ -183,22 +183,21 @@ impl<R: Real> Light<R> {
     /// intensity): what a shadow ray needs.
     #[inline(always)]
     pub(crate) fn toward(&self, p: V3<R>, uv: [R; 2]) -> (V3<R>, R) {
-        self.toward_point(self.sample_point(uv), p)
-    }
-
-    /// [`Light::toward`] from the sample point `q` that
-    /// [`Light::sample_point`] gave: for callers that shade several points
-    /// toward the same sample.
-    #[inline(always)]
-    pub(crate) fn toward_point(&self, q: Option<V3<R>>, p: V3<R>) -> (V3<R>, R) {
-        let Some(q) = q else {
-            let Emitter::Directional { to_light } = self.emitter else {
-                unreachable!("only directional lights have no sample point")
-            };
-            return (to_light, R::infinity());
+        let Some(q) = self.sample_point(uv) else {
+            return self.toward_infinity();
         };
         let (dist, dir) = (q - p).length_and_unit();
         (dir.unwrap_or_else(V3::zero), dist)
+    }
+
+    /// [`Light::toward`] for a light without a sample point (a directional
+    /// one): the same direction from every point, and an infinite distance.
+    #[inline(always)]
+    pub(crate) fn toward_infinity(&self) -> (V3<R>, R) {
+        let Emitter::Directional { to_light } = self.emitter else {
+            unreachable!("only directional lights have no sample point")
+        };
+        (to_light, R::infinity())
     }
 
     /// What reaches `p` from this light's sample `uv` (ignored by point,

@@ -320,18 +320,15 @@ impl<R: Real, const N: usize> Default for PointLanes<R, N> {
 /// gives for lane `j` of `pts`. The straight-line arithmetic runs on all
 /// lanes, where it vectorises; each branch of the scalar equation becomes
 /// a choice per lane, made after the lane has computed both sides; the
-/// powers (`powf`) are taken lane by lane, for the first `live` lanes
-/// only (the others' results are not meant to be used).
+/// powers (`powf`) are taken lane by lane.
 #[inline(always)]
 pub(crate) fn shade_lanes<R: Real, K: Kernel, const N: usize>(
     pts: &PointLanes<R, N>,
-    live: usize,
     m: &Material<R>,
     env: &Environment<R>,
     mut sample_uv: impl FnMut(usize, u32) -> [R; 2],
 ) -> Lanes3<R, N> {
     let mut color = Lanes3::splat(m.emission + m.ka.mul_elem(env.ambient));
-    let live = live.min(N);
     for (index, light) in env.lights.iter().enumerate() {
         let area = K::AREA && light.is_area();
         let count = if area { light.samples.max(1) } else { 1 };
@@ -342,7 +339,7 @@ pub(crate) fn shade_lanes<R: Real, K: Kernel, const N: usize>(
             } else {
                 [R::zero(); 2]
             };
-            let c = direct_lanes::<R, K, N>(pts, live, m, env.model, light, uv);
+            let c = direct_lanes::<R, K, N>(pts, m, env.model, light, uv);
             // The scalar equation skips a zero contribution; adding it
             // changes no bit, as a sum that starts at +0 is never -0.
             sum = sum.add(&c);
@@ -359,30 +356,28 @@ pub(crate) fn shade_lanes<R: Real, K: Kernel, const N: usize>(
 #[inline(always)]
 fn direct_lanes<R: Real, K: Kernel, const N: usize>(
     pts: &PointLanes<R, N>,
-    live: usize,
     m: &Material<R>,
     model: Model,
     light: &Light<R>,
     uv: [R; 2],
 ) -> Lanes3<R, N> {
-    // Light::toward_point.
+    // Light::toward, lane by lane.
     let (dir, dist) = match light.sample_point(uv) {
         Some(q) => {
-            let (len, unit) = pts.p.from(q).length_and_unit_or_zero();
+            let (len, _, unit) = pts.p.to(q).length_and_unit();
             (unit, len)
         }
         None => {
-            // A directional light: the same direction and distance for all.
-            let (dir, dist) = light.toward_point(None, V3::zero());
+            let (dir, dist) = light.toward_infinity();
             (Lanes3::splat(dir), [dist; N])
         }
     };
     let n_dot_l = pts.n.dot(&dir);
-    let intensity = incident_lanes::<R, K, N>(light, &dir, &dist, live);
+    let intensity = incident_lanes::<R, K, N>(light, &dir, &dist);
     let mut spec = [R::zero(); N];
     if K::SPECULAR && !m.ks.is_zero() {
         let (cosine, some) = specular_cosine_lanes(model, pts, &dir, &n_dot_l);
-        for j in 0..live {
+        for j in 0..N {
             // As the scalar equation: no power where it returns early.
             if n_dot_l[j] <= R::zero() || !some[j] {
                 continue;
@@ -424,8 +419,7 @@ fn specular_cosine_lanes<R: Real, const N: usize>(
 ) -> ([R; N], [bool; N]) {
     let (cosine, some) = match model {
         Model::Blinn => {
-            let (len, h) = l.add(&pts.v).length_and_unit_or_zero();
-            let some = from_fn(|j| len[j] > R::zero() && len[j].is_finite());
+            let (_, some, h) = l.add(&pts.v).length_and_unit();
             (pts.n.dot(&h), some)
         }
         Model::Phong => {
@@ -438,14 +432,12 @@ fn specular_cosine_lanes<R: Real, const N: usize>(
     (from_fn(|j| cosine[j].max(R::zero()).min(R::one())), some)
 }
 
-/// [`Light::incident_toward`]'s intensity at `N` points, lane by lane
-/// (the spot cone's power for the first `live` lanes only).
+/// [`Light::incident_toward`]'s intensity at `N` points, lane by lane.
 #[inline(always)]
 fn incident_lanes<R: Real, K: Kernel, const N: usize>(
     light: &Light<R>,
     dir: &Lanes3<R, N>,
     dist: &[R; N],
-    live: usize,
 ) -> Lanes3<R, N> {
     if let Emitter::Directional { .. } = light.emitter {
         return Lanes3::splat(light.color);
@@ -455,7 +447,7 @@ fn incident_lanes<R: Real, K: Kernel, const N: usize>(
         scale = from_fn(|j| light.attenuation.factor(dist[j]));
     }
     if let (true, Some(cone)) = (K::SPOT, &light.cone) {
-        for (j, s) in scale.iter_mut().enumerate().take(live) {
+        for (j, s) in scale.iter_mut().enumerate() {
             *s = *s * cone.factor(dir.get(j));
         }
     }

@@ -208,11 +208,19 @@ impl<R: Real, const N: usize> Lanes3<R, N> {
     pub fn set(&mut self, j: usize, v: V3<R>) {
         (self.x[j], self.y[j], self.z[j]) = (v.x, v.y, v.z);
     }
-}
 
-/// Lane-by-lane arithmetic: each lane the operations of [`V3`]'s, in
-/// their order, one array at a time.
-impl<R: Real, const N: usize> Lanes3<R, N> {
+    // Lane-by-lane arithmetic: each lane the operations of `V3`'s, in their
+    // order, one array at a time.
+
+    /// Lane `j` `(s[j], s[j], s[j])`: a scalar per lane, as a vector.
+    #[inline(always)]
+    fn each(s: &[R; N]) -> Self {
+        Lanes3 {
+            x: *s,
+            y: *s,
+            z: *s,
+        }
+    }
     #[inline(always)]
     fn zip(&self, o: &Self, f: impl Fn(R, R) -> R) -> Self {
         Lanes3 {
@@ -231,60 +239,40 @@ impl<R: Real, const N: usize> Lanes3<R, N> {
     pub fn sub(&self, o: &Self) -> Self {
         self.zip(o, |a, b| a - b)
     }
-    /// `q - self`.
+    /// `q - self`: from each lane's point to `q`.
     #[inline(always)]
-    pub fn from(&self, q: V3<R>) -> Self {
+    pub fn to(&self, q: V3<R>) -> Self {
         Self::splat(q).sub(self)
     }
     /// `self * s`, lane `j` by `s[j]`.
     #[inline(always)]
     pub fn scale(&self, s: &[R; N]) -> Self {
-        self.zip(
-            &Lanes3 {
-                x: *s,
-                y: *s,
-                z: *s,
-            },
-            |a, b| a * b,
-        )
+        self.zip(&Self::each(s), |a, b| a * b)
     }
     /// `self / s`, lane `j` by `s[j]`.
     #[inline(always)]
     pub fn div(&self, s: &[R; N]) -> Self {
-        self.zip(
-            &Lanes3 {
-                x: *s,
-                y: *s,
-                z: *s,
-            },
-            |a, b| a / b,
-        )
+        self.zip(&Self::each(s), |a, b| a / b)
     }
     /// [`V3::dot`].
     #[inline(always)]
     pub fn dot(&self, o: &Self) -> [R; N] {
         from_fn(|j| self.x[j] * o.x[j] + self.y[j] * o.y[j] + self.z[j] * o.z[j])
     }
-    /// [`V3::length_and_unit`], the unit vector zero where there is none.
+    /// [`V3::length_and_unit`] lane by lane: the lengths, whether each
+    /// lane has a unit vector, and the unit vectors (zero where none).
     #[inline(always)]
-    pub fn length_and_unit_or_zero(&self) -> ([R; N], Self) {
+    pub fn length_and_unit(&self) -> ([R; N], [bool; N], Self) {
         let len: [R; N] = from_fn(|j| R::hypot3(self.x[j], self.y[j], self.z[j]));
+        let some: [bool; N] = from_fn(|j| len[j] > R::zero() && len[j].is_finite());
         let unit = self.div(&len);
-        let pick = |u: [R; N]| {
-            from_fn(|j| {
-                if len[j] > R::zero() && len[j].is_finite() {
-                    u[j]
-                } else {
-                    R::zero()
-                }
-            })
-        };
+        let pick = |u: [R; N]| from_fn(|j| if some[j] { u[j] } else { R::zero() });
         let unit = Lanes3 {
             x: pick(unit.x),
             y: pick(unit.y),
             z: pick(unit.z),
         };
-        (len, unit)
+        (len, some, unit)
     }
 }
 

@@ -100,9 +100,8 @@ fn lanes_match_scalar<R: Real, K: Kernel, const N: usize>(cases: u32) {
             pts.v.set(j, g.unit());
         }
         let uv = |l: usize, s: u32| [R::of((l as f64 + 0.25) / 4.0), R::of(s as f64 / 3.0)];
-        let live = if case % 5 == 0 { N.min(2) } else { N };
-        let lanes = shade_lanes::<R, K, N>(&pts, live, &m, &env, uv);
-        for j in 0..live {
+        let lanes = shade_lanes::<R, K, N>(&pts, &m, &env, uv);
+        for j in 0..N {
             let sp = ShadingPoint {
                 p: pts.p.get(j),
                 n: pts.n.get(j),

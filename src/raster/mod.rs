@@ -152,23 +152,21 @@ pub struct Rasterizer<'a> {
 pub(crate) const LANES: usize = 4;
 
 /// The lighting equation in f32 with a chosen kernel at `N` points of one
-/// material, the first `live` of them wanted: `lighting::shade_lanes`,
+/// material: `lighting::shade_lanes`,
 /// visibility 1, the fixed area-light samples. For `N = 1`, what
 /// `lighting::shade_with` gives.
 type ShadeFn<const N: usize> =
-    for<'r, 's> fn(&'r Rasterizer<'s>, &PointLanes<f32, N>, usize, u32) -> Lanes3<f32, N>;
+    for<'r, 's> fn(&'r Rasterizer<'s>, &PointLanes<f32, N>, u32) -> Lanes3<f32, N>;
 
 /// [`ShadeFn`] for kernel `K`, compiled for AVX2 where the CPU has it.
 fn shade_kernel<K: Kernel, const N: usize>(
     r: &Rasterizer,
     pts: &PointLanes<f32, N>,
-    live: usize,
     material: u32,
 ) -> Lanes3<f32, N> {
     avx2::run(LaneShading::<K, N> {
         r,
         pts,
-        live,
         material,
         kernel: std::marker::PhantomData,
     })
@@ -178,7 +176,6 @@ fn shade_kernel<K: Kernel, const N: usize>(
 struct LaneShading<'a, 'b, K, const N: usize> {
     r: &'a Rasterizer<'b>,
     pts: &'a PointLanes<f32, N>,
-    live: usize,
     material: u32,
     kernel: std::marker::PhantomData<K>,
 }
@@ -195,7 +192,6 @@ impl<K: Kernel, const N: usize> avx2::Task for LaneShading<'_, '_, K, N> {
         };
         shade_lanes::<f32, K, N>(
             self.pts,
-            self.live,
             &r.materials[self.material as usize],
             &env,
             |li, s| r.light_uv[li][s as usize],
@@ -410,6 +406,10 @@ impl<'a> Rasterizer<'a> {
             bg,
             lit: &scratch.lit,
             epoch: scratch.epoch,
+            toward_eye: {
+                let cam = &self.scene.camera;
+                (cam.eye - cam.look_at).normalize_or_zero()
+            },
         };
         let rows = BAND * (w as usize).max(1);
         let (c, shaded) = film

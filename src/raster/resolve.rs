@@ -41,6 +41,10 @@ pub(crate) struct Frame<'a> {
     pub lit: &'a Lit,
     /// This frame's tag in `lit`.
     pub epoch: u32,
+    /// The view vector where a point sits on the eye, which has none
+    /// (only a clipped triangle's centroid can): any direction is then as
+    /// good as another.
+    pub toward_eye: DVec3,
 }
 
 /// What shading one band counted.
@@ -179,7 +183,8 @@ impl Frame<'_> {
                 z: n.z.map(|c| -c),
             };
         }
-        let to_eye = from_fn(|i| from_fn(|j| run.eye[i] - p[i][j]));
+        let eye = self.r.scene.camera.eye;
+        let to_eye = from_fn(|i| from_fn(|j| eye[i] - p[i][j]));
         let pts = PointLanes {
             p: Lanes3 {
                 x: p[0].map(|c| c as f32),
@@ -187,9 +192,9 @@ impl Frame<'_> {
                 z: p[2].map(|c| c as f32),
             },
             n,
-            v: normalize_or(&to_eye, run.toward_eye),
+            v: normalize_or(&to_eye, self.toward_eye),
         };
-        let col = shade(self.r, &pts, out.len() / 3, run.material);
+        let col = shade(self.r, &pts, run.material);
         for (j, p) in out.chunks_exact_mut(3).enumerate() {
             let v = col.get(j);
             if v.is_finite() {
@@ -291,23 +296,15 @@ impl Frame<'_> {
             n: Lanes3::splat(sp.n),
             v: Lanes3::splat(sp.v),
         };
-        let c = (self.r.shade)(self.r, &pts, 1, material).get(0);
+        let c = (self.r.shade)(self.r, &pts, material).get(0);
         [c.x, c.y, c.z]
-    }
-
-    /// The view vector where a point sits on the eye, which has none: any
-    /// direction is then as good as another. (Only a clipped triangle's
-    /// centroid can.)
-    fn toward_eye(&self) -> DVec3 {
-        let cam = &self.r.scene.camera;
-        (cam.eye - cam.look_at).normalize_or_zero()
     }
 
     /// The equation's point at `p` with unit normal `n`, seen from the eye.
     fn shading_point(&self, p: DVec3, n: DVec3) -> ShadingPoint<f32> {
         let v = (self.r.scene.camera.eye - p)
             .try_normalize()
-            .unwrap_or(self.toward_eye());
+            .unwrap_or(self.toward_eye);
         ShadingPoint {
             p: V3::from_dvec(p),
             n: V3::from_dvec(n),
@@ -555,9 +552,6 @@ struct PhongRun<'a> {
     /// Its face normal, for a normal that vanishes.
     face: DVec3,
     material: u32,
-    eye: DVec3,
-    /// [`Frame::toward_eye`].
-    toward_eye: DVec3,
 }
 
 impl<'a> PhongRun<'a> {
@@ -570,8 +564,6 @@ impl<'a> PhongRun<'a> {
             c,
             face: face_normal(c.map(|v| v.p)),
             material: f.r.mesh.materials[tri.t],
-            eye: f.r.scene.camera.eye,
-            toward_eye: f.toward_eye(),
         }
     }
 }
