@@ -11,7 +11,8 @@ machine falls on both, and each figure is the median over the rounds.
 --json`'s frame_ms), `render` the render time (`render --json`'s
 render_s). With --callgrind it counts instructions instead, once each
 (valgrind; one thread; `raster`: per frame, the difference of 7 frames
-and 2 over 5, `render`: the whole process): reproducible however busy the machine.
+and 2 over 5, `render`: the whole process): reproducible however busy
+the machine.
 docs/benchmarks.md gives the figures this printed and the commands.
 """
 
