@@ -71,9 +71,9 @@ impl<R: Real> Cone<R> {
             return R::one();
         };
         let cos_phi = -to_light.dot(self.axis);
-        // The edge is inside the cone; x^0 = 1 including 0^0 (powf agrees).
+        // The edge is inside the cone; x^0 = 1 including 0^0 (pow agrees).
         if cos_phi >= cos_cutoff {
-            cos_phi.max(R::zero()).powf(self.exponent)
+            cos_phi.max(R::zero()).power(self.exponent)
         } else {
             R::zero()
         }

@@ -83,7 +83,7 @@ pub fn specular_factor<R: Real>(
     shininess: R,
 ) -> R {
     match specular_cosine(model, n, v, l, n_dot_l) {
-        Some(cosine) => cosine.powf(shininess),
+        Some(cosine) => cosine.power(shininess),
         None => R::zero(),
     }
 }
@@ -377,13 +377,13 @@ fn direct_lanes<R: Real, K: Kernel, const N: usize>(
     let mut spec = [R::zero(); N];
     if K::SPECULAR && !m.ks.is_zero() {
         let (cosine, some) = specular_cosine_lanes(model, pts, &dir, &n_dot_l);
-        for j in 0..N {
-            // As the scalar equation: no power where it returns early.
-            if n_dot_l[j] <= R::zero() || !some[j] {
-                continue;
-            }
-            spec[j] = cosine[j].powf(m.shininess);
-        }
+        // The lanes where the scalar equation takes the power; the others
+        // (it returns early) take 0's, which nobody uses.
+        let dark: [bool; N] = from_fn(|j| n_dot_l[j] <= R::zero());
+        let lit: [bool; N] = from_fn(|j| !dark[j] & some[j]);
+        let base: [R; N] = from_fn(|j| if lit[j] { cosine[j] } else { R::zero() });
+        let power = R::power_lanes(base, m.shininess);
+        spec = from_fn(|j| if lit[j] { power[j] } else { R::zero() });
     }
     // reflected, or kd N.L I without the specular term; zero where the
     // scalar equation returns early.

@@ -6,6 +6,9 @@
 use std::array::from_fn;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
+mod powf;
+pub use powf::{powf, powf_lanes};
+
 /// A floating-point scalar: `f32` or `f64`.
 pub trait Real:
     num_traits::Float + num_traits::FloatConst + Send + Sync + Default + std::fmt::Debug + 'static
@@ -21,6 +24,12 @@ pub trait Real:
     fn to_f64(self) -> f64;
     /// `sqrt(x^2 + y^2 + z^2)` without overflow or underflow.
     fn hypot3(x: Self, y: Self, z: Self) -> Self;
+    /// `self^e`, the powers of the equation (specular, spot): the C
+    /// library's `pow` in f64, [`powf`] (glibc's bits everywhere) in f32.
+    fn power(self, e: Self) -> Self;
+    /// [`Real::power`] of `N` bases and one exponent, lane `j` the bits of
+    /// `x[j].power(e)`.
+    fn power_lanes<const N: usize>(x: [Self; N], e: Self) -> [Self; N];
 }
 
 impl Real for f32 {
@@ -44,6 +53,13 @@ impl Real for f32 {
         let (x, y, z) = (x as f64, y as f64, z as f64);
         (x * x + y * y + z * z).sqrt() as f32
     }
+    fn power(self, e: Self) -> Self {
+        powf(self, e)
+    }
+    #[inline(always)]
+    fn power_lanes<const N: usize>(x: [Self; N], e: Self) -> [Self; N] {
+        powf_lanes(x, e)
+    }
 }
 
 impl Real for f64 {
@@ -58,6 +74,13 @@ impl Real for f64 {
     }
     fn hypot3(x: Self, y: Self, z: Self) -> Self {
         x.hypot(y).hypot(z)
+    }
+    fn power(self, e: Self) -> Self {
+        self.powf(e)
+    }
+    #[inline(always)]
+    fn power_lanes<const N: usize>(x: [Self; N], e: Self) -> [Self; N] {
+        x.map(|x| x.powf(e))
     }
 }
 
@@ -264,7 +287,8 @@ impl<R: Real, const N: usize> Lanes3<R, N> {
     #[inline(always)]
     pub fn length_and_unit(&self) -> ([R; N], [bool; N], Self) {
         let len: [R; N] = from_fn(|j| R::hypot3(self.x[j], self.y[j], self.z[j]));
-        let some: [bool; N] = from_fn(|j| len[j] > R::zero() && len[j].is_finite());
+        // `&`, not `&&`: both tests on every lane, which vectorises.
+        let some: [bool; N] = from_fn(|j| (len[j] > R::zero()) & len[j].is_finite());
         let unit = self.div(&len);
         let pick = |u: [R; N]| from_fn(|j| if some[j] { u[j] } else { R::zero() });
         let unit = Lanes3 {

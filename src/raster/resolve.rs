@@ -370,7 +370,7 @@ fn blend<const N: usize>(a: [DVec3; 3], lam: &[[f64; N]; 3]) -> [[f64; N]; 3] {
 fn normalize_or<const N: usize>(d: &[[f64; N]; 3], fallback: DVec3) -> Lanes3<f32, N> {
     let dot: [f64; N] = from_fn(|j| d[0][j] * d[0][j] + d[1][j] * d[1][j] + d[2][j] * d[2][j]);
     let rcp: [f64; N] = from_fn(|j| 1.0 / dot[j].sqrt());
-    let ok: [bool; N] = from_fn(|j| rcp[j].is_finite() && rcp[j] > 0.0);
+    let ok: [bool; N] = from_fn(|j| rcp[j].is_finite() & (rcp[j] > 0.0));
     let c = |i: usize| from_fn(|j| if ok[j] { d[i][j] * rcp[j] } else { fallback[i] } as f32);
     Lanes3 {
         x: c(0),
