@@ -149,6 +149,9 @@ impl<R: Real> Light<R> {
 
     /// The point on the light for the sample position `uv` in [0, 1)^2
     /// (uniform over the surface); `None` for a directional light.
+    /// Inlined: the rasterizer's lanes call it per group of pixels, where
+    /// a point or a directional light is a constant.
+    #[inline]
     pub fn sample_point(&self, uv: [R; 2]) -> Option<V3<R>> {
         let [s, t] = uv;
         let two_pi = R::PI() + R::PI();
