@@ -2,7 +2,7 @@
 //! (`compare --mask interior[=N]`), and WebGPU's projection matrix: each
 //! against values computed here from the contract.
 
-mod common;
+use crate::common;
 
 use common::{camera_ray, hit_sphere};
 use glam::{DMat4, DVec3, DVec4};

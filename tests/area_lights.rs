@@ -1,7 +1,7 @@
 //! Area lights (rect, disk, sphere) and supersampling: convergence to
 //! closed forms, shadows and penumbrae, determinism.
 
-mod common;
+use crate::common;
 
 use common::{disk, material, plane, point, rect, sphere_light, SceneText, Table};
 

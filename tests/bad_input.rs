@@ -1,7 +1,7 @@
 //! Bad input: every error names the file, the line and the key where they
 //! are known; the CLI exits with status 2 and writes no output file.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::process::Command;

@@ -4,7 +4,7 @@
 //! reports as documented. (The fast path's own guarantees are unit tests of
 //! `accel`.)
 
-mod common;
+use crate::common;
 
 use approx::assert_abs_diff_eq;
 use glam::{DVec3, Vec3};

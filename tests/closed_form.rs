@@ -1,7 +1,7 @@
 //! Rendered pixels against the lighting equation evaluated independently
 //! in the test: hit points, normals and every term computed here.
 
-mod common;
+use crate::common;
 
 use common::{
     assert_rgb, blinn_phong, camera_ray, directional, hit_sphere, material, plane, point, render,

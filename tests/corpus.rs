@@ -3,7 +3,7 @@
 //! rendered in 3 shards and merged, and compared folder against folder
 //! with JUnit output.
 
-mod common;
+use crate::common;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

@@ -2,8 +2,6 @@
 //! at the edges of f64. Each either renders a finite image or is refused
 //! with an error naming the file, line and key.
 
-mod common;
-
 use std::path::Path;
 
 use phongref::{Prepared, RenderOptions, Scene};

@@ -4,7 +4,7 @@
 //! panic, and every error it returns names the file it is about. The
 //! cargo-fuzz targets in `fuzz/` explore further; this runs in CI.
 
-mod common;
+use crate::common;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;

@@ -3,7 +3,7 @@
 //! header attributes, PNG quantisation; identical bits on 1 and 2 threads
 //! and with packets or one ray at a time.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

@@ -35,7 +35,7 @@
 
 #![cfg(feature = "gpu")]
 
-mod common;
+use crate::common;
 
 use phongref::light::{Attenuation, Cone, Emitter, Light};
 use phongref::lighting::{self, Environment, Material, Model, ShadingPoint};

@@ -16,7 +16,7 @@
 
 #![cfg(feature = "gpu")]
 
-mod common;
+use crate::common;
 
 use phongref::aov::AovSet;
 use phongref::geometry::Geometry;

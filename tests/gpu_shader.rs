@@ -6,7 +6,7 @@
 
 #![cfg(feature = "gpu")]
 
-mod common;
+use crate::common;
 
 use std::io::Write;
 use std::process::Command;

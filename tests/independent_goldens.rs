@@ -18,7 +18,7 @@
 //! lights get a tolerance derived from the sample count: see
 //! [`area_tolerance`].
 
-mod common;
+use crate::common;
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};

@@ -13,7 +13,7 @@
 //! The cargo-fuzz targets `obj` (which also loads its input the
 //! bvh-bench way) and `image` explore further (docs/fuzzing.md).
 
-mod common;
+use crate::common;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};

@@ -2,7 +2,7 @@
 //! closedness, vertices and normals taken from the original, materials,
 //! determinism.
 
-mod common;
+use crate::common;
 
 use std::collections::{HashMap, HashSet};
 

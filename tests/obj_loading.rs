@@ -1,7 +1,7 @@
 //! OBJ/MTL loading: fan triangulation, MTL materials, faces without a
 //! material, given and computed normals, transforms.
 
-mod common;
+use crate::common;
 
 use common::{material, mesh, plane, sphere, SceneText, Table};
 

@@ -10,7 +10,7 @@ use phongref::oracle::{
     self, fmt_g, IdiffThresholds, Limit, Mask, Metric, Options, Thresholds, Verdict,
 };
 
-mod common;
+use crate::common;
 
 use common::{
     assert_success, directional, json_object, material, phongref, plane, sphere, spot, stderr,

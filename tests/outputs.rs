@@ -7,7 +7,7 @@
 use std::path::Path;
 use std::process::Output;
 
-mod common;
+use crate::common;
 
 use common::{material, mesh, phongref_in, point, stderr, temp_folder, SceneText};
 

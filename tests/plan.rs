@@ -1,7 +1,7 @@
 //! The scene plan: its decisions, and the proof that the lean kernels give
 //! the same bits as the general path on every reference and stiff scene.
 
-mod common;
+use crate::common;
 
 use phongref::pipeline::Prepared;
 use phongref::raycast::{Precision, RenderOptions};

@@ -15,7 +15,7 @@ use phongref::raycast::RenderOptions;
 use phongref::real::V3;
 use phongref::scene::Scene;
 
-mod common;
+use crate::common;
 
 use common::{
     directional, disk, json_run, material, mesh, phongref_in, plane, point, rect, sorted_keys,

@@ -5,7 +5,7 @@
 //! The default scene is reported once, with `--quick`, through the real
 //! command line; the tests share that run.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};

@@ -14,7 +14,7 @@
 //! final write), a rasterizer run or a report with status 130 or 143, no
 //! temporary file left and the previous output untouched.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::process::Output;

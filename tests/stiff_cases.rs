@@ -1,7 +1,7 @@
 //! Stiff and extreme cases: each with the behaviour phongref defines, in
 //! f64 against independent evaluations and in f32 with its error measured.
 
-mod common;
+use crate::common;
 
 use common::{directional, material, mesh, plane, point, sphere, spot, SceneText};
 
