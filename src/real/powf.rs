@@ -29,8 +29,8 @@ use std::array::from_fn;
 const LOG2_BITS: u32 = 4;
 const EXP2_BITS: u32 = 5;
 
-/// Per subinterval of `[0x1.6a, 0x1.6a * 2)` (`OFF`'s): `1/c` and
-/// `log2(c)` for a `c` near its centre.
+/// Per sixteenth of `[OFF, 2 OFF)` (as f32s: [0.699, 1.398)), the bits of
+/// `1/c` and `log2(c)` for a `c` near its centre.
 const LOG2_TABLE: [(u64, u64); 16] = [
     (0x3ff661ec79f8f3be, 0xbfdefec65b963019),
     (0x3ff571ed4aaf883d, 0xbfdb0b6832d4fca4),
