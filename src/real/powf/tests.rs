@@ -106,15 +106,44 @@ fn matches_glibc_on_bases_in_0_1_and_random_pairs() {
 }
 
 /// The whole claim for the exponents of the example scenes: every f32
-/// base in [0, 1]. A minute or so in a release build:
-/// `cargo test --release --lib real::powf -- --ignored`.
+/// base in [0, 1], through the lanes compiled for AVX2 and FMA as the
+/// rasterizer runs them, on every core. Two minutes or so on two cores in
+/// a release build: `cargo test --release --lib real::powf -- --ignored`.
 #[test]
 #[ignore]
+#[allow(unsafe_code)]
 fn matches_glibc_on_every_base_in_0_1() {
     assert!(libm_is_glibc_fma(), "needs glibc's powf with FMA");
-    for &y in &EXPONENTS {
-        for bits in 0..=1f32.to_bits() {
-            check_libm(f32::from_bits(bits), y);
+    std::thread::scope(|s| {
+        for &y in &EXPONENTS {
+            s.spawn(move || {
+                // SAFETY: libm_is_glibc_fma checked that the CPU has both.
+                #[cfg(target_arch = "x86_64")]
+                unsafe {
+                    every_base_on_fma(y)
+                }
+            });
+        }
+    });
+}
+
+/// Every base in [0, 1], eight at a time, against the C library's powf.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn every_base_on_fma(y: f32) {
+    let last = 1f32.to_bits();
+    for first in (0..=last).step_by(8) {
+        let x: [f32; 8] = from_fn(|j| f32::from_bits((first + j as u32).min(last)));
+        let ours = powf_lanes(x, y);
+        for j in 0..8 {
+            let libm = x[j].powf(y);
+            if !same(ours[j], libm) {
+                check_libm(x[j], y);
+                panic!(
+                    "lane {j} of powf_lanes({x:?}, {y}) = {}, glibc {libm}",
+                    ours[j]
+                );
+            }
         }
     }
 }
