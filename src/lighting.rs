@@ -320,7 +320,7 @@ impl<R: Real, const N: usize> Default for PointLanes<R, N> {
 /// gives for lane `j` of `pts`. The straight-line arithmetic runs on all
 /// lanes, where it vectorises; each branch of the scalar equation becomes
 /// a choice per lane, made after the lane has computed both sides; the
-/// powers (`powf`) are taken lane by lane.
+/// specular powers of the lanes are taken at once ([`Real::power_lanes`]).
 #[inline(always)]
 pub(crate) fn shade_lanes<R: Real, K: Kernel, const N: usize>(
     pts: &PointLanes<R, N>,

@@ -102,9 +102,6 @@ const EXP2_POLY: [u64; 3] = [0x3fac6af84b912394, 0x3fcebfce50fac4f3, 0x3fe62e42f
 /// `0x1.8p52 / 32` (`0x1.8p47`): adding it rounds to a multiple of 1/32.
 const SHIFT: u64 = 0x42e8000000000000;
 
-/// The result's sign bit as `exp2`'s index sees it (`0x800 << 5`).
-const SIGN_BIAS: u64 = 0x800 << EXP2_BITS;
-
 /// `0x1.fffffffd1d571p+6`: beyond this `y log2 x`, `x^y` overflows.
 const OVERFLOW: u64 = 0x405fffffffd1d571;
 
@@ -137,19 +134,17 @@ fn log2<const N: usize>(ix: [u32; N]) -> [f64; N] {
     from_fn(|j| y[j].mul_add(r4[j], q[j]))
 }
 
-/// `2^xd` for `|xd| < 150` or so, negated if `sign_bias` is
-/// [`SIGN_BIAS`] (glibc's `exp2_inline`), a step at a time over the
-/// lanes, before its rounding to f32; garbage for other `xd`, which the
-/// callers do not use.
+/// `2^xd` for `|xd| < 150` or so (glibc's `exp2_inline`), a step at a
+/// time over the lanes, before its rounding to f32; garbage for other
+/// `xd`, which [`exp2_f32`] does not use.
 #[inline(always)]
-fn exp2<const N: usize>(xd: [f64; N], sign_bias: u64) -> [f64; N] {
+fn exp2<const N: usize>(xd: [f64; N]) -> [f64; N] {
     let (shift, c) = (f(SHIFT), EXP2_POLY.map(f));
     let kd = xd.map(|x| x + shift);
     let ki = kd.map(f64::to_bits);
     let r: [f64; N] = from_fn(|j| xd[j] - (kd[j] - shift));
     let t = ki.map(|k| EXP2_TABLE[(k % 32) as usize]);
-    let s: [f64; N] =
-        from_fn(|j| f(t[j].wrapping_add(ki[j].wrapping_add(sign_bias) << (52 - EXP2_BITS))));
+    let s: [f64; N] = from_fn(|j| f(t[j].wrapping_add(ki[j] << (52 - EXP2_BITS))));
     let z = r.map(|r| c[0].mul_add(r, c[1]));
     let r2 = r.map(|r| r * r);
     let y = r.map(|r| c[2].mul_add(r, 1.0));
@@ -157,22 +152,25 @@ fn exp2<const N: usize>(xd: [f64; N], sign_bias: u64) -> [f64; N] {
     from_fn(|j| y[j] * s[j])
 }
 
-/// What `2^ylogx` is where `ylogx` leaves the range [`exp2`] serves:
-/// infinity above [`OVERFLOW`], 0 at -150 and below, the least subnormal
-/// between -150 and -149 (glibc's `__math_oflowf`, `__math_uflowf` and
-/// `__math_may_uflowf`, signed by `negative`); `None` inside it.
+/// `2^ylogx` in f32: [`exp2`] inside its range, and outside it infinity
+/// above [`OVERFLOW`], 0 at -150 and below, the least subnormal between
+/// -150 and -149 (glibc's `__math_oflowf`, `__math_uflowf` and
+/// `__math_may_uflowf`). The choices are made per lane in f64, whose masks
+/// have the lanes' width, before the rounding to f32, which keeps each of
+/// those values.
+///
+/// glibc gives a negative power (a negative base, an odd exponent) the
+/// sign bit in `exp2`'s scale or in those three: the negation of this,
+/// bit for bit.
 #[inline(always)]
-fn out_of_range(ylogx: f64, negative: bool) -> Option<f32> {
-    let v = if ylogx > f(OVERFLOW) {
-        f32::INFINITY
-    } else if ylogx <= -150.0 {
-        0.0
-    } else if ylogx < -149.0 {
-        f32::from_bits(1)
-    } else {
-        return None;
-    };
-    Some(if negative { -v } else { v })
+fn exp2_f32<const N: usize>(ylogx: [f64; N]) -> [f32; N] {
+    let p = exp2(ylogx);
+    let least = f64::from(f32::from_bits(1));
+    let p: [f64; N] = from_fn(|j| if ylogx[j] < -149.0 { least } else { p[j] });
+    let p: [f64; N] = from_fn(|j| if ylogx[j] <= -150.0 { 0.0 } else { p[j] });
+    let big = f(OVERFLOW);
+    let p: [f64; N] = from_fn(|j| if ylogx[j] > big { f64::INFINITY } else { p[j] });
+    p.map(|v| v as f32)
 }
 
 /// 0 if `iy` is not an integer's bits, 1 if an odd one's, 2 if an even
@@ -210,7 +208,7 @@ fn signalling(i: u32) -> bool {
 /// has them, NaN for a negative base and a non-integer exponent).
 pub fn powf(x: f32, y: f32) -> f32 {
     let (mut ix, iy) = (x.to_bits(), y.to_bits());
-    let mut sign_bias = 0;
+    let mut negative = false;
     if ix.wrapping_sub(0x0080_0000) >= 0x7f80_0000 - 0x0080_0000 || zero_inf_nan(iy) {
         if zero_inf_nan(iy) {
             return special_exponent(x, y);
@@ -226,7 +224,7 @@ pub fn powf(x: f32, y: f32) -> f32 {
         if ix & 0x8000_0000 != 0 {
             match checkint(iy) {
                 0 => return invalid(x),
-                1 => sign_bias = SIGN_BIAS,
+                1 => negative = true,
                 _ => {}
             }
             ix &= 0x7fff_ffff;
@@ -238,8 +236,12 @@ pub fn powf(x: f32, y: f32) -> f32 {
             ix = ix.wrapping_sub(23 << 23);
         }
     }
-    let ylogx = f64::from(y) * log2([ix])[0];
-    out_of_range(ylogx, sign_bias != 0).unwrap_or_else(|| exp2([ylogx], sign_bias)[0] as f32)
+    let p = exp2_f32([f64::from(y) * log2([ix])[0]])[0];
+    if negative {
+        -p
+    } else {
+        p
+    }
 }
 
 /// glibc's `__math_invalidf` for a finite `x`: the default NaN of `0 / 0`.
@@ -285,26 +287,7 @@ pub fn powf_lanes<const N: usize>(x: [f32; N], y: f32) -> [f32; N] {
     let zero: [bool; N] = from_fn(|j| (ix[j] == 0) & (y > 0.0));
     // Other lanes compute the power of 1, which nobody uses.
     let ix: [u32; N] = from_fn(|j| if normal[j] { ix[j] } else { 0x3f80_0000 });
-    let ylogx = log2(ix).map(|l| f64::from(y) * l);
-    let p = exp2(ylogx, 0);
-    // `out_of_range`, as choices per lane, made in f64 (whose masks have
-    // the lanes' width) before the rounding to f32, which keeps each value.
-    let p: [f64; N] = from_fn(|j| {
-        if ylogx[j] < -149.0 {
-            f64::from(f32::from_bits(1))
-        } else {
-            p[j]
-        }
-    });
-    let p: [f64; N] = from_fn(|j| if ylogx[j] <= -150.0 { 0.0 } else { p[j] });
-    let p: [f64; N] = from_fn(|j| {
-        if ylogx[j] > f(OVERFLOW) {
-            f64::INFINITY
-        } else {
-            p[j]
-        }
-    });
-    let p = p.map(|v| v as f32);
+    let p = exp2_f32(log2(ix).map(|l| f64::from(y) * l));
     let mut out: [f32; N] = from_fn(|j| if zero[j] { 0.0 } else { p[j] });
     let alone: [bool; N] = from_fn(|j| !normal[j] & !zero[j]);
     if alone.iter().any(|&a| a) {
