@@ -103,13 +103,7 @@ impl Plan {
 
     /// Calls `job` with the kernel type for this plan's terms.
     pub(crate) fn dispatch<J: KernelJob>(&self, job: J) -> J::Output {
-        dispatch1::<J, MayShadow>(self, job)
-    }
-
-    /// [`Plan::dispatch`] for work that never asks for visibility (whose
-    /// kernels' `SHADOWS` would change nothing): a kernel without it.
-    pub(crate) fn dispatch_unshadowed<J: KernelJob>(&self, job: J) -> J::Output {
-        dispatch1::<J, Unshadowed>(self, job)
+        dispatch1(self, job)
     }
 
     /// The plan in words: what is kept, what is left out, and why.
@@ -281,74 +275,45 @@ pub(crate) trait KernelJob {
 }
 
 // One plain two-way choice per flag: the compiler instantiates the 32
-// kernels (16 for work that never asks for visibility), no macro needed.
-fn dispatch1<J: KernelJob, W: Visibility>(p: &Plan, j: J) -> J::Output {
+// kernels, no macro needed.
+fn dispatch1<J: KernelJob>(p: &Plan, j: J) -> J::Output {
     if p.specular {
-        dispatch2::<J, W, true>(p, j)
+        dispatch2::<J, true>(p, j)
     } else {
-        dispatch2::<J, W, false>(p, j)
+        dispatch2::<J, false>(p, j)
     }
 }
-fn dispatch2<J: KernelJob, W: Visibility, const S: bool>(p: &Plan, j: J) -> J::Output {
+fn dispatch2<J: KernelJob, const S: bool>(p: &Plan, j: J) -> J::Output {
     if p.spot {
-        dispatch3::<J, W, S, true>(p, j)
+        dispatch3::<J, S, true>(p, j)
     } else {
-        dispatch3::<J, W, S, false>(p, j)
+        dispatch3::<J, S, false>(p, j)
     }
 }
-fn dispatch3<J: KernelJob, W: Visibility, const S: bool, const P: bool>(
-    p: &Plan,
-    j: J,
-) -> J::Output {
+fn dispatch3<J: KernelJob, const S: bool, const P: bool>(p: &Plan, j: J) -> J::Output {
     if p.attenuation {
-        dispatch4::<J, W, S, P, true>(p, j)
+        dispatch4::<J, S, P, true>(p, j)
     } else {
-        dispatch4::<J, W, S, P, false>(p, j)
+        dispatch4::<J, S, P, false>(p, j)
     }
 }
-fn dispatch4<J: KernelJob, W: Visibility, const S: bool, const P: bool, const A: bool>(
+fn dispatch4<J: KernelJob, const S: bool, const P: bool, const A: bool>(
     p: &Plan,
     j: J,
 ) -> J::Output {
     if p.area {
-        W::run::<J, S, P, A, true>(p, j)
+        dispatch5::<J, S, P, A, true>(p, j)
     } else {
-        W::run::<J, S, P, A, false>(p, j)
+        dispatch5::<J, S, P, A, false>(p, j)
     }
 }
-
-/// The last choice, of the shadows flag.
-trait Visibility {
-    fn run<J: KernelJob, const S: bool, const P: bool, const A: bool, const R: bool>(
-        p: &Plan,
-        j: J,
-    ) -> J::Output;
-}
-
-/// Shadow rays where the plan has them.
-struct MayShadow;
-
-impl Visibility for MayShadow {
-    fn run<J: KernelJob, const S: bool, const P: bool, const A: bool, const R: bool>(
-        p: &Plan,
-        j: J,
-    ) -> J::Output {
-        if p.shadows() {
-            j.run::<Terms<S, P, A, R, true>>()
-        } else {
-            j.run::<Terms<S, P, A, R, false>>()
-        }
-    }
-}
-
-/// Never shadow rays (the rasterizer's equation).
-struct Unshadowed;
-
-impl Visibility for Unshadowed {
-    fn run<J: KernelJob, const S: bool, const P: bool, const A: bool, const R: bool>(
-        _: &Plan,
-        j: J,
-    ) -> J::Output {
+fn dispatch5<J: KernelJob, const S: bool, const P: bool, const A: bool, const R: bool>(
+    p: &Plan,
+    j: J,
+) -> J::Output {
+    if p.shadows() {
+        j.run::<Terms<S, P, A, R, true>>()
+    } else {
         j.run::<Terms<S, P, A, R, false>>()
     }
 }

@@ -140,31 +140,31 @@ pub struct Rasterizer<'a> {
     scratch: Mutex<Scratch>,
     /// What the scene needs (shadows never: the rasterizer has none).
     plan: Plan,
-    /// The lighting kernel the plan picked, chosen once, not per pixel,
-    /// at `EQ_LANES` points at once (flat and Gouraud take one lane).
-    shade: ShadeFn,
+    /// The lighting kernel the plan picked, chosen once, not per pixel:
+    /// at one point (flat, Gouraud, and Phong pixels left over)...
+    shade: ShadeFn<1>,
+    /// ... and at `LANES` points at once (Phong pixels).
+    shade_lanes: ShadeFn<LANES>,
 }
 
-/// Pixels `phong` interpolates at once: four f64 lanes of AVX2.
+/// Pixels `phong` shades at once: four f64 lanes of AVX2 for the
+/// interpolation, four f32 lanes for the equation.
 pub(crate) const LANES: usize = 4;
 
-/// Pixels `phong` takes the equation at at once, gathered from runs of
-/// pixels of any length: eight f32 lanes of AVX2.
-pub(crate) const EQ_LANES: usize = 8;
-
-/// The lighting equation in f32 with a chosen kernel at `EQ_LANES` points
-/// of one material: `lighting::shade_lanes`, visibility 1, the fixed
-/// area-light samples; each lane what `lighting::shade_with` gives.
-type ShadeFn =
-    for<'r, 's> fn(&'r Rasterizer<'s>, &PointLanes<f32, EQ_LANES>, u32) -> Lanes3<f32, EQ_LANES>;
+/// The lighting equation in f32 with a chosen kernel at `N` points of one
+/// material: `lighting::shade_lanes`,
+/// visibility 1, the fixed area-light samples. For `N = 1`, what
+/// `lighting::shade_with` gives.
+type ShadeFn<const N: usize> =
+    for<'r, 's> fn(&'r Rasterizer<'s>, &PointLanes<f32, N>, u32) -> Lanes3<f32, N>;
 
 /// [`ShadeFn`] for kernel `K`, compiled for AVX2 where the CPU has it.
-fn shade_kernel<K: Kernel>(
+fn shade_kernel<K: Kernel, const N: usize>(
     r: &Rasterizer,
-    pts: &PointLanes<f32, EQ_LANES>,
+    pts: &PointLanes<f32, N>,
     material: u32,
-) -> Lanes3<f32, EQ_LANES> {
-    avx2::run(LaneShading::<K> {
+) -> Lanes3<f32, N> {
+    avx2::run(LaneShading::<K, N> {
         r,
         pts,
         material,
@@ -173,15 +173,15 @@ fn shade_kernel<K: Kernel>(
 }
 
 /// One call of [`shade_kernel`].
-struct LaneShading<'a, 'b, K> {
+struct LaneShading<'a, 'b, K, const N: usize> {
     r: &'a Rasterizer<'b>,
-    pts: &'a PointLanes<f32, EQ_LANES>,
+    pts: &'a PointLanes<f32, N>,
     material: u32,
     kernel: std::marker::PhantomData<K>,
 }
 
-impl<K: Kernel> avx2::Task for LaneShading<'_, '_, K> {
-    type Out = Lanes3<f32, EQ_LANES>;
+impl<K: Kernel, const N: usize> avx2::Task for LaneShading<'_, '_, K, N> {
+    type Out = Lanes3<f32, N>;
     #[inline(always)]
     fn run(self) -> Self::Out {
         let r = self.r;
@@ -190,7 +190,7 @@ impl<K: Kernel> avx2::Task for LaneShading<'_, '_, K> {
             ambient: r.ambient,
             model: r.scene.render.model,
         };
-        shade_lanes::<f32, K, EQ_LANES>(
+        shade_lanes::<f32, K, N>(
             self.pts,
             &r.materials[self.material as usize],
             &env,
@@ -199,13 +199,13 @@ impl<K: Kernel> avx2::Task for LaneShading<'_, '_, K> {
     }
 }
 
-/// Picks [`shade_kernel`] for a plan's kernel.
+/// Picks [`shade_kernel`] for a plan's kernel, at one point and in lanes.
 struct PickShade;
 
 impl KernelJob for PickShade {
-    type Output = ShadeFn;
+    type Output = (ShadeFn<1>, ShadeFn<LANES>);
     fn run<K: Kernel>(self) -> Self::Output {
-        shade_kernel::<K>
+        (shade_kernel::<K, 1>, shade_kernel::<K, LANES>)
     }
 }
 
@@ -277,8 +277,7 @@ impl<'a> Rasterizer<'a> {
     fn with_plan(scene: &'a Scene, geometry: &Geometry, plan: Plan) -> Self {
         let lights: Vec<Light<f32>> = scene.lights.iter().map(|l| l.cast()).collect();
         let light_uv = fixed_light_samples(&lights);
-        // Without shadows, whatever the plan says of them.
-        let shade = plan.dispatch_unshadowed(PickShade);
+        let (shade, shade_lanes) = plan.dispatch(PickShade);
         Rasterizer {
             scene,
             mesh: IndexedMesh::build(geometry),
@@ -288,6 +287,7 @@ impl<'a> Rasterizer<'a> {
             light_uv,
             scratch: Mutex::new(Scratch::default()),
             shade,
+            shade_lanes,
             plan,
         }
     }

@@ -18,7 +18,7 @@ use glam::DVec3;
 
 use super::coverage::{Viewport, EMPTY, FRONT};
 use super::mesh::Vertex;
-use super::{Mode, Rasterizer, EQ_LANES, LANES};
+use super::{Mode, Rasterizer, LANES};
 use crate::film::Repairs;
 use crate::lighting::{PointLanes, ShadingPoint};
 use crate::real::{Lanes3, V3};
@@ -89,7 +89,6 @@ impl Frame<'_> {
         // The lit colours of the last triangle: its own (flat) or its
         // vertices' (gouraud).
         let mut lit = (usize::MAX, [[0.0f32; 3]; 3]);
-        let mut queue = PhongQueue::new(first_row, w);
         fill_background(rgb, alpha, &self.bg, w);
         for Run { i, x, row, t, len } in Runs::new(keys, w, self.id_mask) {
             let y = (first_row + row) as u32;
@@ -97,6 +96,7 @@ impl Frame<'_> {
             if mode != Mode::Phong && lit.0 != t {
                 lit = (t, self.lit_colors(mode, tri, &mut out));
             }
+            let rgb = &mut rgb[3 * i..3 * (i + len)];
             if mode == Mode::Flat {
                 // One colour for the run: stored once, its repairs counted
                 // for every pixel (the first NaN is the run's first pixel).
@@ -105,20 +105,18 @@ impl Frame<'_> {
                 once.nan_values *= len as u64;
                 once.saturated_values *= len as u64;
                 out.repairs.merge(&once);
-                for p in rgb[3 * i..3 * (i + len)].chunks_exact_mut(3) {
+                for p in rgb.chunks_exact_mut(3) {
                     p.copy_from_slice(&c);
                 }
             } else if mode == Mode::Gouraud {
-                let rgb = &mut rgb[3 * i..3 * (i + len)];
                 self.gouraud_run(tri, x, y, &lit.1, rgb, &mut out.repairs);
             } else {
                 out.evaluations += len as u64;
-                self.phong_run(tri, (i, x, y, len), &mut queue, rgb, &mut out.repairs);
+                self.phong_run(tri, x, y, rgb, &mut out.repairs);
             }
             alpha[i..i + len].fill(1.0);
             out.pixels += len as u64;
         }
-        self.shade_queue(&mut queue, rgb, &mut out.repairs);
         out
     }
 
@@ -140,40 +138,39 @@ impl Frame<'_> {
         tri.clip.map(|c| c[1] - ny * c[2])
     }
 
-    /// Phong pixels: the run of `len` pixels of `tri` from band index `i`
-    /// (row `y`, from column `x`), interpolated [`LANES`] at a time
-    /// ([`Frame::phong_points`]; lanes past the run compute a pixel nobody
-    /// keeps) into `queue`, which takes the equation whenever it holds
-    /// [`EQ_LANES`] pixels ([`Frame::shade_queue`]) into the band's `rgb`.
+    /// Phong pixels: a run of pixels of `tri` (row `y`, from column `x`;
+    /// `rgb` is theirs), [`LANES`] at a time, the pixels left over one at
+    /// a time ([`Frame::phong_lanes`]).
     #[inline(always)]
-    fn phong_run(
-        &self,
-        tri: &Tri,
-        (i, x, y, len): (usize, usize, u32, usize),
-        queue: &mut PhongQueue,
-        rgb: &mut [f32],
-        repairs: &mut Repairs,
-    ) {
+    fn phong_run(&self, tri: &Tri, x: usize, y: u32, rgb: &mut [f32], repairs: &mut Repairs) {
         let run = PhongRun::new(self, tri, y);
-        if queue.material != run.material {
-            self.shade_queue(queue, rgb, repairs);
-            queue.material = run.material;
+        let whole = rgb.len() / (3 * LANES) * (3 * LANES);
+        let (lanes, rest) = rgb.split_at_mut(whole);
+        for (q, out) in lanes.chunks_exact_mut(3 * LANES).enumerate() {
+            let x0 = x + LANES * q;
+            self.phong_lanes::<LANES>(&run, x0, y, out, self.r.shade_lanes, repairs);
         }
-        for q in (0..len).step_by(LANES) {
-            let pts = self.phong_points(&run, x + q);
-            queue.push(&pts, i + q, LANES.min(len - q));
-            if queue.len >= EQ_LANES {
-                self.shade_queue(queue, rgb, repairs);
-            }
+        for (q, out) in rest.chunks_exact_mut(3).enumerate() {
+            let x0 = x + whole / 3 + q;
+            self.phong_lanes::<1>(&run, x0, y, out, self.r.shade, repairs);
         }
     }
 
-    /// [`LANES`] Phong pixels of a run from column `x0`: interpolated
-    /// position and raw normal, the normal normalised (the face normal if
-    /// it vanishes, as in the ray caster) and the view vector, in arrays
-    /// of lanes. Each lane has the bits one pixel alone would have.
+    /// `N` Phong pixels of a run from column `x0` (`out` is theirs):
+    /// interpolated position and raw normal, the normal normalised (the
+    /// face normal if it vanishes, as in the ray caster) and the view
+    /// vector, in arrays of lanes, then the equation in lanes with `shade`.
+    /// Each lane has the bits one pixel alone would have.
     #[inline(always)]
-    fn phong_points(&self, run: &PhongRun, x0: usize) -> PointLanes<f32, LANES> {
+    fn phong_lanes<const N: usize>(
+        &self,
+        run: &PhongRun,
+        x0: usize,
+        y: u32,
+        out: &mut [f32],
+        shade: super::ShadeFn<N>,
+        repairs: &mut Repairs,
+    ) {
         let lam = barycentrics(from_fn(|j| self.ndc_x(x0 + j)), run.b, &run.tri.clip);
         let p = blend(run.c.map(|v| v.p), &lam);
         let mut n = normalize_or(&blend(run.c.map(|v| v.n), &lam), run.face);
@@ -188,7 +185,7 @@ impl Frame<'_> {
         }
         let eye = self.r.scene.camera.eye;
         let to_eye = from_fn(|i| from_fn(|j| eye[i] - p[i][j]));
-        PointLanes {
+        let pts = PointLanes {
             p: Lanes3 {
                 x: p[0].map(|c| c as f32),
                 y: p[1].map(|c| c as f32),
@@ -196,34 +193,18 @@ impl Frame<'_> {
             },
             n,
             v: normalize_or(&to_eye, self.toward_eye),
-        }
-    }
-
-    /// The equation at the first [`EQ_LANES`] pixels of `queue` (fewer if
-    /// it holds fewer: the other lanes compute points nobody keeps), in
-    /// lanes, stored in the band's `rgb`; the queue keeps the pixels past
-    /// them.
-    #[inline(always)]
-    fn shade_queue(&self, queue: &mut PhongQueue, rgb: &mut [f32], repairs: &mut Repairs) {
-        if queue.len == 0 {
-            return;
-        }
-        let col = (self.r.shade)(self.r, &queue.head(), queue.material);
-        for j in 0..queue.len.min(EQ_LANES) {
-            let (v, i) = (col.get(j), queue.at[j]);
-            let p = &mut rgb[3 * i..3 * i + 3];
+        };
+        let col = shade(self.r, &pts, run.material);
+        for (j, p) in out.chunks_exact_mut(3).enumerate() {
+            let v = col.get(j);
             if v.is_finite() {
                 // What the film store gives a finite f32: itself.
                 p.copy_from_slice(&[v.x, v.y, v.z]);
             } else {
-                let at = (
-                    (i % queue.width) as u32,
-                    (queue.first_row + i / queue.width) as u32,
-                );
+                let at = ((x0 + j) as u32, y);
                 p.copy_from_slice(&repairs.store_rgb([v.x, v.y, v.z].map(f64::from), at));
             }
         }
-        queue.pop_head();
     }
 
     /// The colours `flat` (the triangle's, first) or `gouraud` (its
@@ -315,7 +296,6 @@ impl Frame<'_> {
             n: Lanes3::splat(sp.n),
             v: Lanes3::splat(sp.v),
         };
-        // One lane of the kernel's (it is the same bits in any lane).
         let c = (self.r.shade)(self.r, &pts, material).get(0);
         [c.x, c.y, c.z]
     }
@@ -586,90 +566,6 @@ impl<'a> PhongRun<'a> {
             material: f.r.mesh.materials[tri.t],
         }
     }
-}
-
-/// Room in a [`PhongQueue`]: a full group of [`EQ_LANES`] and the lanes
-/// of one more interpolated group.
-const SLOTS: usize = EQ_LANES + LANES;
-
-/// Phong pixels waiting for the equation, from runs of one material in
-/// image order: short runs (a small triangle's) fill the equation's lanes
-/// as well as long ones.
-struct PhongQueue {
-    /// Their points (slots `len..` are stale).
-    pts: PointLanes<f32, SLOTS>,
-    /// Their indices in the band.
-    at: [usize; SLOTS],
-    /// How many there are.
-    len: usize,
-    /// Their material.
-    material: u32,
-    /// The band's first image row, and its width (for a repair's place).
-    first_row: usize,
-    width: usize,
-}
-
-impl PhongQueue {
-    fn new(first_row: usize, width: usize) -> Self {
-        PhongQueue {
-            pts: PointLanes::default(),
-            at: [0; SLOTS],
-            len: 0,
-            material: u32::MAX,
-            first_row,
-            width: width.max(1),
-        }
-    }
-
-    /// Adds the first `k` of `pts`, the pixels from band index `at`; the
-    /// queue must hold fewer than [`EQ_LANES`].
-    #[inline(always)]
-    fn push(&mut self, pts: &PointLanes<f32, LANES>, at: usize, k: usize) {
-        let l = self.len;
-        for (dst, src) in coords_mut(&mut self.pts).into_iter().zip(coords(pts)) {
-            dst[l..l + LANES].copy_from_slice(src);
-        }
-        for (j, a) in self.at[l..l + LANES].iter_mut().enumerate() {
-            *a = at + j;
-        }
-        self.len += k;
-    }
-
-    /// The first [`EQ_LANES`] points.
-    #[inline(always)]
-    fn head(&self) -> PointLanes<f32, EQ_LANES> {
-        let mut h = PointLanes::default();
-        for (dst, src) in coords_mut(&mut h).into_iter().zip(coords(&self.pts)) {
-            dst.copy_from_slice(&src[..EQ_LANES]);
-        }
-        h
-    }
-
-    /// Drops the first [`EQ_LANES`] pixels (all if there are fewer).
-    #[inline(always)]
-    fn pop_head(&mut self) {
-        for c in coords_mut(&mut self.pts) {
-            c.copy_within(EQ_LANES.., 0);
-        }
-        self.at.copy_within(EQ_LANES.., 0);
-        self.len = self.len.saturating_sub(EQ_LANES);
-    }
-}
-
-/// The nine coordinate arrays of `p`: position, normal, view, by component.
-#[inline(always)]
-fn coords<R, const N: usize>(p: &PointLanes<R, N>) -> [&[R; N]; 9] {
-    let (a, b, c) = (&p.p, &p.n, &p.v);
-    [&a.x, &a.y, &a.z, &b.x, &b.y, &b.z, &c.x, &c.y, &c.z]
-}
-
-/// [`coords`], to write.
-#[inline(always)]
-fn coords_mut<R, const N: usize>(p: &mut PointLanes<R, N>) -> [&mut [R; N]; 9] {
-    let (a, b, c) = (&mut p.p, &mut p.n, &mut p.v);
-    [
-        &mut a.x, &mut a.y, &mut a.z, &mut b.x, &mut b.y, &mut b.z, &mut c.x, &mut c.y, &mut c.z,
-    ]
 }
 
 /// The last [`Tri`] loaded (`t == usize::MAX`: none yet).
