@@ -89,8 +89,12 @@ impl Frame<'_> {
         // The lit colours of the last triangle: its own (flat) or its
         // vertices' (gouraud).
         let mut lit = (usize::MAX, [[0.0f32; 3]; 3]);
-        fill_background(rgb, alpha, &self.bg, w);
+        let bg = Background::new(&self.bg);
+        // The pixels before this one are written: shaded, or background.
+        let mut written = 0;
         for Run { i, x, row, t, len } in Runs::new(keys, w, self.id_mask) {
+            bg.fill(rgb, alpha, written..i);
+            written = i + len;
             let y = (first_row + row) as u32;
             let tri = tri.get(self, t);
             if mode != Mode::Phong && lit.0 != t {
@@ -117,6 +121,7 @@ impl Frame<'_> {
             alpha[i..i + len].fill(1.0);
             out.pixels += len as u64;
         }
+        bg.fill(rgb, alpha, written..alpha.len());
         out
     }
 
@@ -139,8 +144,10 @@ impl Frame<'_> {
     }
 
     /// Phong pixels: a run of pixels of `tri` (row `y`, from column `x`;
-    /// `rgb` is theirs), [`LANES`] at a time, the pixels left over one at
-    /// a time ([`Frame::phong_lanes`]).
+    /// `rgb` is theirs), [`LANES`] at a time ([`Frame::phong_lanes`]); of
+    /// the pixels left over, one alone in one lane, two or three in
+    /// [`LANES`] lanes (one call of the lane kernel costs less than two of
+    /// the single one: 0.96 of the bunny's Phong instructions).
     #[inline(always)]
     fn phong_run(&self, tri: &Tri, x: usize, y: u32, rgb: &mut [f32], repairs: &mut Repairs) {
         let run = PhongRun::new(self, tri, y);
@@ -150,13 +157,17 @@ impl Frame<'_> {
             let x0 = x + LANES * q;
             self.phong_lanes::<LANES>(&run, x0, y, out, self.r.shade_lanes, repairs);
         }
-        for (q, out) in rest.chunks_exact_mut(3).enumerate() {
-            let x0 = x + whole / 3 + q;
-            self.phong_lanes::<1>(&run, x0, y, out, self.r.shade, repairs);
+        let x0 = x + whole / 3;
+        if rest.len() > 3 {
+            // Lanes past the run compute pixels nobody stores.
+            self.phong_lanes::<LANES>(&run, x0, y, rest, self.r.shade_lanes, repairs);
+        } else if !rest.is_empty() {
+            self.phong_lanes::<1>(&run, x0, y, rest, self.r.shade, repairs);
         }
     }
 
-    /// `N` Phong pixels of a run from column `x0` (`out` is theirs):
+    /// `N` Phong pixels of a run from column `x0` (`out` is theirs; if it
+    /// holds fewer, the lanes past it are computed and dropped):
     /// interpolated position and raw normal, the normal normalised (the
     /// face normal if it vanishes, as in the ray caster) and the view
     /// vector, in arrays of lanes, then the equation in lanes with `shade`.
@@ -427,22 +438,33 @@ impl Lit {
     }
 }
 
-/// Every pixel of a block of rows `width` wide as the background,
-/// uncovered, overwritten later where a triangle covers the pixel (cheaper
-/// than deciding pixel by pixel): the first row pixel by pixel, the others
-/// copied from it (memcpy's wide stores, where a loop storing three floats
-/// a pixel would not be vectorised).
-#[inline(always)]
-fn fill_background(rgb: &mut [f32], alpha: &mut [f32], bg: &[f32; 3], width: usize) {
-    let row = (3 * width).max(3);
-    let (first, rest) = rgb.split_at_mut(row.min(rgb.len()));
-    for p in first.chunks_exact_mut(3) {
-        p.copy_from_slice(bg);
+/// The background, written only where no triangle covers a pixel (each
+/// pixel of the film is stored once): copied from a row of it, with
+/// memcpy's wide stores, where a loop storing three floats a pixel would
+/// not be vectorised.
+struct Background {
+    row: [f32; 3 * Background::PIXELS],
+}
+
+impl Background {
+    /// Pixels of background copied at once.
+    const PIXELS: usize = 64;
+
+    fn new(bg: &[f32; 3]) -> Self {
+        Background {
+            row: from_fn(|i| bg[i % 3]),
+        }
     }
-    for r in rest.chunks_mut(row) {
-        r.copy_from_slice(&first[..r.len()]);
+
+    /// Pixels `span` of a block of rows (`rgb`, `alpha` theirs) as the
+    /// background, uncovered.
+    #[inline(always)]
+    fn fill(&self, rgb: &mut [f32], alpha: &mut [f32], span: std::ops::Range<usize>) {
+        for chunk in rgb[3 * span.start..3 * span.end].chunks_mut(self.row.len()) {
+            chunk.copy_from_slice(&self.row[..chunk.len()]);
+        }
+        alpha[span].fill(0.0);
     }
-    alpha.fill(0.0);
 }
 
 /// Every run of covered pixels of a row showing the same triangle, in
