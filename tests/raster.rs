@@ -786,6 +786,25 @@ fn reused_buffers_give_the_same_frame() {
 }
 
 #[test]
+fn a_stale_film_of_the_right_size_is_rewritten() {
+    // Every pixel is stored once a frame, the background only where no
+    // triangle covers it: nothing of what the film held may survive.
+    let s = scene(&objects_scene("model = \"phong\""));
+    let g = Geometry::build(&s, true);
+    let r = Rasterizer::new(&s, &g);
+    for mode in Mode::ALL {
+        let (fresh, stats) = r.draw(mode);
+        let uncovered = fresh.alpha.iter().filter(|&&a| a == 0.0).count();
+        assert!(uncovered > 0 && stats.pixels_shaded > 0, "{mode}");
+        let mut film = fresh.clone();
+        film.rgb.fill(7.0);
+        film.alpha.fill(0.5);
+        assert_eq!(r.draw_into(mode, &mut film), stats);
+        assert_eq!(film, fresh, "{mode}");
+    }
+}
+
+#[test]
 fn the_raster_command_writes_images_and_one_json_object() {
     let dir = temp_folder(&[("s.toml", &objects_scene("model = \"blinn\""))]);
     let args = [

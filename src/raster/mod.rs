@@ -141,7 +141,7 @@ pub struct Rasterizer<'a> {
     /// What the scene needs (shadows never: the rasterizer has none).
     plan: Plan,
     /// The lighting kernel the plan picked, chosen once, not per pixel:
-    /// at one point (flat, Gouraud, and Phong pixels left over)...
+    /// at one point (flat, Gouraud, and a Phong pixel left over alone)...
     shade: ShadeFn<1>,
     /// ... and at `LANES` points at once (Phong pixels).
     shade_lanes: ShadeFn<LANES>,
