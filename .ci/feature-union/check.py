@@ -36,10 +36,14 @@ def graph(package, edges, *extra):
     return crates
 
 
+def shown(sets):
+    """Feature sets as sorted lists, for the message."""
+    return sorted(map(sorted, sets))
+
+
 def main():
     tests = graph("phongref", "normal,build,dev")
     module = graph("phongref-python", "normal,build", "--features", "ci")
-    shown = lambda sets: sorted(map(sorted, sets))  # noqa: E731
     differ = [c for c in sorted(set(tests) & set(module)) if tests[c] != module[c]]
     for crate in differ:
         print(f"feature-union: {crate}: {shown(tests[crate])} for `cargo test`, "
