@@ -33,9 +33,6 @@
 
 pub mod accel;
 pub mod aov;
-// Unsafe by exception: the AVX2 dispatch of lane work.
-#[cfg_attr(target_arch = "x86_64", allow(unsafe_code))]
-mod avx2;
 pub mod budget;
 pub mod bvhbench;
 pub mod camera;

@@ -8,7 +8,7 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 
 mod hypot;
 mod powf;
-pub use hypot::{hypot, hypot_lanes};
+pub use hypot::hypot;
 pub use powf::{powf, powf_lanes};
 
 /// A floating-point scalar: `f32` or `f64`.
@@ -26,9 +26,6 @@ pub trait Real:
     fn to_f64(self) -> f64;
     /// `sqrt(x^2 + y^2 + z^2)` without overflow or underflow.
     fn hypot3(x: Self, y: Self, z: Self) -> Self;
-    /// [`Real::hypot3`] of `N` vectors in lanes, lane `j` the bits of
-    /// `hypot3(x[j], y[j], z[j])`.
-    fn hypot3_lanes<const N: usize>(x: [Self; N], y: [Self; N], z: [Self; N]) -> [Self; N];
     /// `self^e`, the powers of the equation (specular, spot): the C
     /// library's `pow` in f64, [`powf`] (glibc's bits everywhere) in f32.
     fn power(self, e: Self) -> Self;
@@ -58,10 +55,6 @@ impl Real for f32 {
         let (x, y, z) = (x as f64, y as f64, z as f64);
         (x * x + y * y + z * z).sqrt() as f32
     }
-    #[inline(always)]
-    fn hypot3_lanes<const N: usize>(x: [Self; N], y: [Self; N], z: [Self; N]) -> [Self; N] {
-        from_fn(|j| Self::hypot3(x[j], y[j], z[j]))
-    }
     fn power(self, e: Self) -> Self {
         powf(self, e)
     }
@@ -85,10 +78,6 @@ impl Real for f64 {
     #[inline(always)]
     fn hypot3(x: Self, y: Self, z: Self) -> Self {
         hypot(hypot(x, y), z)
-    }
-    #[inline(always)]
-    fn hypot3_lanes<const N: usize>(x: [Self; N], y: [Self; N], z: [Self; N]) -> [Self; N] {
-        hypot_lanes(hypot_lanes(x, y), z)
     }
     fn power(self, e: Self) -> Self {
         self.powf(e)
@@ -301,7 +290,7 @@ impl<R: Real, const N: usize> Lanes3<R, N> {
     /// lane has a unit vector, and the unit vectors (zero where none).
     #[inline(always)]
     pub fn length_and_unit(&self) -> ([R; N], [bool; N], Self) {
-        let len = R::hypot3_lanes(self.x, self.y, self.z);
+        let len: [R; N] = from_fn(|j| R::hypot3(self.x[j], self.y[j], self.z[j]));
         // `&`, not `&&`: both tests on every lane, which vectorises.
         let some: [bool; N] = from_fn(|j| (len[j] > R::zero()) & len[j].is_finite());
         let unit = self.div(&len);

@@ -24,6 +24,9 @@
 //! pure function of the scene, so the image has the same bits on any
 //! number of threads.
 
+// Unsafe by exception: the AVX2 dispatch of the band tasks.
+#[cfg_attr(target_arch = "x86_64", allow(unsafe_code))]
+mod avx2;
 mod clipping;
 mod coverage;
 mod mesh;
@@ -36,7 +39,6 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
-use crate::avx2;
 use crate::cancel::Cancel;
 use crate::film::{Film, Repairs};
 use crate::geometry::Geometry;

@@ -13,8 +13,6 @@
 //! never set. The tests compare it with the C library where that is
 //! x86-64 glibc, and everywhere with a double-double reference.
 
-use std::array::from_fn;
-
 /// Inputs above this are scaled down before squaring (2^511).
 const LARGE: f64 = f64::from_bits(0x5fe0_0000_0000_0000);
 /// Inputs below this are scaled up before squaring (2^-459).
@@ -53,61 +51,6 @@ pub fn hypot(x: f64, y: f64) -> f64 {
         return big + small;
     }
     kernel(big, small)
-}
-
-/// [`hypot`] of `N` pairs in lanes, lane `j` the bits of
-/// `hypot(x[j], y[j])`: the common cases (neither input needing a scale,
-/// or the smaller one too small to count) as straight-line arithmetic on
-/// every lane, where it vectorises, each branch a choice per lane made
-/// after both sides are computed; any other lane (huge, tiny, infinite or
-/// NaN inputs) is recomputed by [`hypot`].
-#[inline(always)]
-pub fn hypot_lanes<const N: usize>(x: [f64; N], y: [f64; N]) -> [f64; N] {
-    let (ax, ay) = (x.map(f64::abs), y.map(f64::abs));
-    let big: [f64; N] = from_fn(|j| if ax[j] < ay[j] { ay[j] } else { ax[j] });
-    let small: [f64; N] = from_fn(|j| if ax[j] < ay[j] { ax[j] } else { ay[j] });
-    // `hypot`'s shortcut `big + small`, in either of the branches that
-    // take it.
-    let short: [bool; N] = from_fn(|j| {
-        if small[j] >= TINY {
-            small[j] <= big[j] * EPS
-        } else {
-            big[j] >= small[j] / EPS
-        }
-    });
-    // `&` and `|`, not `&&` and `||`: every test on every lane.
-    let odd: [bool; N] = from_fn(|j| {
-        let nan = big[j].is_nan() | small[j].is_nan();
-        (big[j] > LARGE) | ((small[j] < TINY) & !short[j]) | nan
-    });
-    let h = kernel_lanes(big, small);
-    let out = from_fn(|j| if short[j] { big[j] + small[j] } else { h[j] });
-    if odd.iter().any(|&o| o) {
-        return from_fn(|j| if odd[j] { hypot(x[j], y[j]) } else { out[j] });
-    }
-    out
-}
-
-/// [`kernel`] lane by lane.
-#[inline(always)]
-fn kernel_lanes<const N: usize>(big: [f64; N], small: [f64; N]) -> [f64; N] {
-    let h: [f64; N] = from_fn(|j| (big[j] * big[j] + small[j] * small[j]).sqrt());
-    let near: [bool; N] = from_fn(|j| h[j] <= 2.0 * small[j]);
-    from_fn(|j| {
-        let (b, s, h) = (big[j], small[j], h[j]);
-        let delta = if near[j] { h - s } else { h - b };
-        let t1 = if near[j] {
-            b * (2.0 * delta - b)
-        } else {
-            2.0 * delta * (b - 2.0 * s)
-        };
-        let t2 = if near[j] {
-            (delta - 2.0 * (b - s)) * delta
-        } else {
-            (4.0 * delta - s) * s + delta * delta
-        };
-        h - (t1 + t2) / (2.0 * h)
-    })
 }
 
 /// The rounded root of `big^2 + small^2` (`big >= small > 0`, neither
@@ -210,41 +153,6 @@ mod tests {
                 ulps(h, r) <= 1,
                 "hypot({x:e}, {y:e}) = {h:e}, reference {r:e}"
             );
-        }
-    }
-
-    #[test]
-    fn lanes_give_the_bits_of_one_at_a_time() {
-        let mut bits = Bits(0x6a09_e667_f3bc_c908);
-        let specials = [
-            0.0,
-            -0.0,
-            f64::INFINITY,
-            f64::NAN,
-            1e-310,
-            TINY,
-            LARGE,
-            1e300,
-        ];
-        for case in 0..50_000u64 {
-            let mut pick = |k: u64| match (bits.next() + k) % 5 {
-                0 => specials[(bits.next() % 8) as usize],
-                1 => bits.any_finite(),
-                _ => bits.near_one(3),
-            };
-            let x: [f64; 4] = from_fn(|j| pick(j as u64));
-            let y: [f64; 4] = from_fn(|j| pick(j as u64 + 1));
-            let lanes = hypot_lanes(x, y);
-            for j in 0..4 {
-                let one = hypot(x[j], y[j]);
-                assert!(
-                    lanes[j].to_bits() == one.to_bits() || (lanes[j].is_nan() && one.is_nan()),
-                    "case {case} lane {j}: hypot({:e}, {:e}) = {:e} in lanes, {one:e} alone",
-                    x[j],
-                    y[j],
-                    lanes[j]
-                );
-            }
         }
     }
 

@@ -1,14 +1,13 @@
-//! Work compiled for AVX2 where the CPU has it (the rasterizer's band
-//! tasks, the lighting equation in lanes): its loops, always inlined,
-//! inline into [`on_avx2`] and run on four f64 lanes instead of baseline
-//! x86-64's two.
+//! The band tasks, and the lighting equation in lanes, compiled for AVX2
+//! where the CPU has it: their loops, always inlined, inline into
+//! [`on_avx2`] and run on four f64 lanes instead of baseline x86-64's two.
 //! The same bits either way: the same operations, and Rust fuses no
 //! multiply and add it is not told to. FMA is enabled too, for the fused
 //! multiply-adds [`crate::real::powf`] asks for (elsewhere a correctly
 //! rounded call, the same bits).
 
 /// Work to run on the widest lanes there are.
-pub(crate) trait Task {
+pub(super) trait Task {
     /// Its answer.
     type Out;
     /// Runs it; implementations are `#[inline(always)]`, so that what they
@@ -19,7 +18,7 @@ pub(crate) trait Task {
 /// Runs `task`, compiled for AVX2 and FMA if this CPU has them (std caches
 /// the answer).
 #[inline]
-pub(crate) fn run<T: Task>(task: T) -> T::Out {
+pub(super) fn run<T: Task>(task: T) -> T::Out {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
         // SAFETY: this CPU has AVX2 and FMA.
