@@ -284,6 +284,44 @@ fn objects_scene(render: &str) -> String {
         .build()
 }
 
+/// A background of -0 is stored as +0 by the ray caster (whose pixels are
+/// sums starting at +0) and by every raster mode alike.
+#[test]
+fn a_negative_zero_background_is_stored_as_positive_zero_everywhere() {
+    let s = scene(
+        &SceneText::new()
+            .camera([0.0, 0.0, 4.0], [0.0, 0.0, 0.0], 40.0, 32, 24)
+            .render("background = [-0.0, -0.0, -0.0]")
+            .light(directional([-0.3, -1.0, -0.4]))
+            .material(material("m"))
+            .object(
+                sphere()
+                    .center([0.0, 0.0, 0.0])
+                    .radius(0.5)
+                    .ico(2)
+                    .material("m"),
+            )
+            .build(),
+    );
+    let films = Mode::ALL.map(|mode| (format!("{mode:?}"), raster(&s, mode)));
+    let reference = ("ray caster".to_string(), ray_cast(&s));
+    for (name, film) in films.iter().chain([&reference]) {
+        let background: Vec<u32> = (0..film.alpha.len())
+            .filter(|&i| film.alpha[i] == 0.0)
+            .flat_map(|i| film.rgb[3 * i..3 * i + 3].iter().map(|c| c.to_bits()))
+            .collect();
+        assert!(
+            background.len() > 300,
+            "{name}: {} background values",
+            background.len()
+        );
+        assert!(
+            background.iter().all(|&b| b == 0),
+            "{name}: a background bit pattern is not +0"
+        );
+    }
+}
+
 #[test]
 fn coverage_matches_the_ray_casters_hit_mask() {
     let s = scene(&objects_scene("model = \"blinn\""));

@@ -42,10 +42,10 @@ fn merge(a: MergeArgs) -> Result<()> {
     }
     let failed = merged.failed().count();
     output::emit(&format!(
-        "{}: {} scenes from {} manifests{}\n",
+        "{}: {} from {}{}\n",
         a.output.display(),
-        merged.scenes.len(),
-        manifests.len(),
+        corpus::count(merged.scenes.len(), "scene"),
+        corpus::count(manifests.len(), "manifest"),
         if failed > 0 {
             format!(", {failed} of them failed to render")
         } else {

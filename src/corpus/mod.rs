@@ -25,3 +25,22 @@ pub use identity::Build;
 pub use manifest::{merge, Manifest};
 pub use render::{Job, Outcome, Run};
 pub use shard::Shard;
+
+/// `n` and the noun, singular for one: `1 scene`, `30 scenes`.
+pub fn count(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn one_is_singular() {
+        assert_eq!(super::count(1, "scene"), "1 scene");
+        assert_eq!(super::count(0, "scene"), "0 scenes");
+        assert_eq!(super::count(30, "manifest"), "30 manifests");
+    }
+}

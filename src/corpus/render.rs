@@ -418,8 +418,8 @@ impl Run {
     pub fn text(&self) -> String {
         let failures = self.failures();
         let mut out = format!(
-            "{} scenes: {} rendered, {} skipped (unchanged), {} failed; manifest {}\n",
-            self.outcomes.len(),
+            "{}: {} rendered, {} skipped (unchanged), {} failed; manifest {}\n",
+            super::count(self.outcomes.len(), "scene"),
             self.named(|o| *o == Outcome::Rendered).len(),
             self.named(|o| *o == Outcome::Skipped).len(),
             failures.len(),

@@ -266,7 +266,10 @@ fn render(ctx: &Ctx, r: &RenderDef) -> Result<Render> {
         samples_per_pixel: r.samples_per_pixel,
         two_sided: r.two_sided,
         ambient: V3::of(r.ambient),
-        background: V3::of(r.background),
+        // `+ 0.0` makes a -0 background +0: the ray caster's pixels are
+        // sums that start at +0, the rasterizer's copies of the colour, and
+        // both must store the same bits.
+        background: V3::of(r.background.map(|c| c + 0.0)),
         terminator: r.terminator,
     })
 }
