@@ -395,7 +395,8 @@ fn sample_counts_near_u32_max_are_errors_not_overflows() {
 }
 
 /// Found by fuzzing: tobj panics on an MTL colour of fewer than three
-/// numbers. MTL lines are now checked first, with the file and line.
+/// numbers. MTL lines are now checked first, with the file and line, and
+/// so are their values' ranges.
 #[test]
 fn malformed_mtl_lines_name_the_mtl_file_and_line() {
     let dir = common::temp_folder(&[(
@@ -431,6 +432,19 @@ fn malformed_mtl_lines_name_the_mtl_file_and_line() {
         (
             b"newmtl a\nKd 1 1 1\n\xff",
             "m.mtl: the MTL file is not valid UTF-8",
+        ),
+        // Values out of range, with the line too.
+        (
+            b"newmtl a\nKd 0.5 -0.1 0.5\n",
+            "m.mtl:2: MTL material `a`: `Kd` must be finite and >= 0",
+        ),
+        (
+            b"newmtl a\nKd 1 1 1\nKe 1e400\n",
+            "m.mtl:3: MTL material `a`: `Ke` must be finite and >= 0",
+        ),
+        (
+            b"newmtl a\nnewmtl b\n\nNs nan\n",
+            "m.mtl:4: MTL material `b`: `Ns` must be finite and >= 0",
         ),
     ] {
         let e = load(mtl).unwrap_err().to_string();

@@ -195,7 +195,7 @@ pub(super) fn load(
     let mtl = mtl.unwrap_or_default();
     let first = materials.len() as u32;
     for m in &mtl {
-        materials.push(mtl_material(path, m)?);
+        materials.push(mtl_material(m));
         names.push(m.name.clone());
     }
     let mut mesh = TriMesh::default();
@@ -263,21 +263,48 @@ fn mtl_text(path: &Path) -> Result<Option<String>> {
         return Err(Error::in_file(path, "the MTL file is not valid UTF-8"));
     };
     let mut out = String::with_capacity(text.len());
+    let mut material = "";
     for (n, line) in text.lines().enumerate() {
         let err = |m: String| Error::at_line(path, n + 1, m);
         let words: Vec<&str> = line.split_whitespace().collect();
         let numbers = || words[1..].iter().all(|w| w.parse::<f64>().is_ok());
+        // Checked here, where the line is known; tobj reads the same text.
+        let in_range = |k: &str| {
+            let fine = words[1..]
+                .iter()
+                .filter_map(|w| w.parse::<f64>().ok())
+                .all(|x| x.is_finite() && x >= 0.0);
+            if fine {
+                Ok(())
+            } else {
+                Err(err(format!(
+                    "MTL material `{material}`: `{k}` must be finite and >= 0"
+                )))
+            }
+        };
         match words.first().copied() {
             Some("newmtl") if words.len() == 1 => {
                 return Err(err("`newmtl` needs a material name".into()))
             }
-            Some("newmtl") => out.push_str(line.trim()),
+            Some("newmtl") => {
+                material = words[1];
+                out.push_str(line.trim());
+            }
             Some(k @ ("Ka" | "Kd" | "Ks" | "Ke")) => match words.len() {
-                2 if numbers() => out.push_str(&format!("{k} {0} {0} {0}", words[1])),
-                4 if numbers() => out.push_str(line.trim()),
+                2 if numbers() => {
+                    in_range(k)?;
+                    out.push_str(&format!("{k} {0} {0} {0}", words[1]));
+                }
+                4 if numbers() => {
+                    in_range(k)?;
+                    out.push_str(line.trim());
+                }
                 _ => return Err(err(format!("`{k}` needs 1 or 3 numbers"))),
             },
-            Some("Ns") if words.len() == 2 && numbers() => out.push_str(line.trim()),
+            Some("Ns") if words.len() == 2 && numbers() => {
+                in_range("Ns")?;
+                out.push_str(line.trim());
+            }
             Some("Ns") => return Err(err("`Ns` needs one number".into())),
             _ => {}
         }
@@ -286,32 +313,17 @@ fn mtl_text(path: &Path) -> Result<Option<String>> {
     Ok(Some(out))
 }
 
-fn mtl_material(path: &Path, m: &tobj::Material) -> Result<Material<f64>> {
-    let get = |c: Option<[f64; 3]>, key: &str| -> Result<V3<f64>> {
-        let c = c.unwrap_or([0.0; 3]);
-        if c.iter().all(|x| x.is_finite() && *x >= 0.0) {
-            Ok(V3::of(c))
-        } else {
-            Err(Error::in_file(
-                path,
-                format!("MTL material `{}`: {key} must be finite and >= 0", m.name),
-            ))
-        }
-    };
-    let shininess = m.shininess.unwrap_or(0.0);
-    if !(shininess.is_finite() && shininess >= 0.0) {
-        return Err(Error::in_file(
-            path,
-            format!("MTL material `{}`: Ns must be finite and >= 0", m.name),
-        ));
+/// The material tobj read from the text [`mtl_text`] checked (every value
+/// finite and >= 0); an absent colour or `Ns` is 0.
+fn mtl_material(m: &tobj::Material) -> Material<f64> {
+    let get = |c: Option<[f64; 3]>| V3::of(c.unwrap_or([0.0; 3]));
+    Material {
+        ka: get(m.ambient),
+        kd: get(m.diffuse),
+        ks: get(m.specular),
+        shininess: m.shininess.unwrap_or(0.0),
+        emission: get(m.emissive),
     }
-    Ok(Material {
-        ka: get(m.ambient, "Ka")?,
-        kd: get(m.diffuse, "Kd")?,
-        ks: get(m.specular, "Ks")?,
-        shininess,
-        emission: get(m.emissive, "Ke")?,
-    })
 }
 
 fn triples(v: &[f64]) -> Vec<DVec3> {
