@@ -8,6 +8,8 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 
 mod hypot;
 mod powf;
+#[cfg(test)]
+mod test_bits;
 pub use hypot::hypot;
 pub use powf::{powf, powf_lanes};
 

@@ -79,32 +79,7 @@ fn kernel(big: f64, small: f64) -> f64 {
 mod tests {
     use super::*;
 
-    /// A small deterministic generator (xorshift64*), so that the test
-    /// needs no seed file and fails the same way everywhere.
-    struct Bits(u64);
-    impl Bits {
-        fn next(&mut self) -> u64 {
-            self.0 ^= self.0 >> 12;
-            self.0 ^= self.0 << 25;
-            self.0 ^= self.0 >> 27;
-            self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
-        }
-        /// A finite f64 of any sign and exponent.
-        fn any_finite(&mut self) -> f64 {
-            loop {
-                let x = f64::from_bits(self.next());
-                if x.is_finite() {
-                    return x;
-                }
-            }
-        }
-        /// An f64 with an exponent within `spread` binades of 1.
-        fn near_one(&mut self, spread: u64) -> f64 {
-            let b = self.next();
-            let e = 1023 - spread + b % (2 * spread + 1);
-            f64::from_bits((b & 0x800f_ffff_ffff_ffff) | (e << 52))
-        }
-    }
+    use crate::real::test_bits::Bits;
 
     /// `hypot(x, y)` in double-double: the head is within a quarter of an
     /// ulp of the true value for inputs in a moderate range.

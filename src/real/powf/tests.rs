@@ -1,20 +1,6 @@
 use super::*;
 
-/// A small deterministic generator (xorshift64*), so that a failure names
-/// a case that can be run again.
-struct Bits(u64);
-
-impl Bits {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
-    }
-    fn f32(&mut self) -> f32 {
-        f32::from_bits((self.next() >> 32) as u32)
-    }
-}
+use crate::real::test_bits::Bits;
 
 /// The exponents of the example scenes, and some around them.
 const EXPONENTS: [f32; 14] = [
