@@ -2,8 +2,8 @@
 //! and later, as x86-64 builds it), on every platform and inlined.
 //!
 //! The reference's lengths used to be the C library's `hypot`, an opaque
-//! call that cost a sixth of a render's shading (docs/benchmarks.md) and
-//! whose bits depend on the library: musl's, Apple's and glibc's before
+//! call (a quarter of a rect-light render's time in one profile,
+//! docs/benchmarks.md) whose bits depend on the library: musl's, Apple's and glibc's before
 //! 2.35 are other algorithms, and glibc on a target with a fused
 //! multiply-add in its baseline (aarch64) builds another kernel. This is
 //! the algorithm glibc 2.35 adopted, Borges' correction of `sqrt(x^2 +

@@ -287,7 +287,7 @@ fn mtl_text(path: &Path) -> Result<Option<String>> {
                 return Err(err("`newmtl` needs a material name".into()))
             }
             Some("newmtl") => {
-                material = words[1];
+                material = line.trim()["newmtl".len()..].trim();
                 out.push_str(line.trim());
             }
             Some(k @ ("Ka" | "Kd" | "Ks" | "Ke")) => match words.len() {
