@@ -267,45 +267,42 @@ fn mtl_text(path: &Path) -> Result<Option<String>> {
     for (n, line) in text.lines().enumerate() {
         let err = |m: String| Error::at_line(path, n + 1, m);
         let words: Vec<&str> = line.split_whitespace().collect();
-        let numbers = || words[1..].iter().all(|w| w.parse::<f64>().is_ok());
-        // Checked here, where the line is known; tobj reads the same text.
-        let in_range = |k: &str| {
-            let fine = words[1..]
-                .iter()
-                .filter_map(|w| w.parse::<f64>().ok())
-                .all(|x| x.is_finite() && x >= 0.0);
-            if fine {
+        // The words after the key, if all are numbers.
+        let numbers: Option<Vec<f64>> = words.iter().skip(1).map(|w| w.parse().ok()).collect();
+        // Ranges are checked here, where the line is known; tobj reads the
+        // same text.
+        let in_range = |k: &str, v: &[f64]| {
+            if v.iter().all(|x| x.is_finite() && *x >= 0.0) {
                 Ok(())
             } else {
-                Err(err(format!(
-                    "MTL material `{material}`: `{k}` must be finite and >= 0"
-                )))
+                let m = format!("MTL material `{material}`: `{k}` must be finite and >= 0");
+                Err(err(m))
             }
         };
-        match words.first().copied() {
-            Some("newmtl") if words.len() == 1 => {
+        match (words.first().copied(), numbers.as_deref()) {
+            (Some("newmtl"), _) if words.len() == 1 => {
                 return Err(err("`newmtl` needs a material name".into()))
             }
-            Some("newmtl") => {
+            (Some("newmtl"), _) => {
                 material = line.trim()["newmtl".len()..].trim();
                 out.push_str(line.trim());
             }
-            Some(k @ ("Ka" | "Kd" | "Ks" | "Ke")) => match words.len() {
-                2 if numbers() => {
-                    in_range(k)?;
-                    out.push_str(&format!("{k} {0} {0} {0}", words[1]));
+            (Some(k @ ("Ka" | "Kd" | "Ks" | "Ke")), Some(v @ ([_] | [_, _, _]))) => {
+                in_range(k, v)?;
+                // `Kd r` is `Kd r r r`, tobj's text written out.
+                match v {
+                    [_] => out.push_str(&format!("{k} {0} {0} {0}", words[1])),
+                    _ => out.push_str(line.trim()),
                 }
-                4 if numbers() => {
-                    in_range(k)?;
-                    out.push_str(line.trim());
-                }
-                _ => return Err(err(format!("`{k}` needs 1 or 3 numbers"))),
-            },
-            Some("Ns") if words.len() == 2 && numbers() => {
-                in_range("Ns")?;
+            }
+            (Some(k @ ("Ka" | "Kd" | "Ks" | "Ke")), _) => {
+                return Err(err(format!("`{k}` needs 1 or 3 numbers")))
+            }
+            (Some("Ns"), Some(v @ [_])) => {
+                in_range("Ns", v)?;
                 out.push_str(line.trim());
             }
-            Some("Ns") => return Err(err("`Ns` needs one number".into())),
+            (Some("Ns"), _) => return Err(err("`Ns` needs one number".into())),
             _ => {}
         }
         out.push('\n');
